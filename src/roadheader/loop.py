@@ -1,0 +1,250 @@
+"""The lift-cylinder loop O1-O2-O5-O4: boom angle theta2 from cylinder length l_Y, and the cylinder's own motion.
+
+All vectors are in the turntable frame (origin O1, the slew axis), lengths in mm,
+angles in rad, rates per s.  Per-state arrays are ``(n_states,)``; every function
+broadcasts over them.  Equations (MODEL.md "The lift-cylinder loop"; paper
+section 4 and 7):
+
+- closure   ``l_Y^2 = |d + R2 r3|^2``, ``d = l_Z e1 - r4``        (paper eq. 22-24)
+- system    ``K1 p + K2 q = K3``, ``p^2 + q^2 = 1``, p, q = cos, sin theta2  (eq. 45-46)
+- closed form ``theta2 = phi + s acos(K3 / A)``, ``A = hypot(K1, K2)``, ``phi = atan2(K2, K1)``
+- cylinder  ``l_Y R4 e1 = l_Z e1 + R2 r3 - r4``                    (eq. 26, 47)
+- rates     ``omega2 = l_Y l_Y_dot / b1``, ``b1 = d^T R2 Sz r3``   (eq. 30-31; b1 of eq. 38)
+            ``omega4 = omega2 e2^T R4^T R2 Sz r3 / l_Y``           (eq. 33; the paper's ``e1^T Sz``
+            lost a minus sign: ``e1^T Sz = -e2^T``)
+            ``alpha2 = (l_Y l_Y_ddot + l_Y_dot^2 - b2 omega2^2) / b1``, ``b2 = d^T R2 Sz^2 r3`` (eq. 37-38)
+            ``alpha4 = (alpha2 g + omega2^2 e2^T R4^T R2 Sz^2 r3 - 2 l_Y_dot omega4) / l_Y``,
+            ``g = e2^T R4^T R2 Sz r3``                             (eq. 39-40, re-derived)
+
+The branch.  K1, K2 and so phi depend on the geometry only, so the two roots
+``phi +- acos(K3/A)`` lie symmetrically about the fixed angle phi for every l_Y.
+The root nearest ``theta2_guess`` is therefore always on the guess's side of phi:
+a fixed sign ``s`` for the machine, and theta2 is continuous along the whole stroke.
+A guess on the line phi / phi + pi is ambiguous and rejected.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Literal
+
+import numpy as np
+
+from .errors import ConvergenceError, InputError, SingularPoseError, UnreachableError, flag_rows
+from .rotations import I1, I2, Rz, Sz, apply, e1, e2, wrap_angle
+
+if TYPE_CHECKING:
+    from .machine import Geometry
+
+#: A pose is singular when |b1| <= SINGULAR_TOLERANCE |d_xy| |r3_xy| (MODEL.md).
+SINGULAR_TOLERANCE = 1e-9
+#: theta2_guess closer than this (rad) to phi or phi + pi cannot choose a branch.
+BRANCH_AMBIGUITY = 1e-9
+#: Newton stops when its step in (p, q) is below this, and fails after NEWTON_MAX_ITER steps.
+NEWTON_TOL = 1e-14
+NEWTON_MAX_ITER = 100
+
+Solver = Literal["closed-form", "newton"]
+SOLVERS: tuple[str, ...] = ("closed-form", "newton")
+
+
+@dataclass(frozen=True)
+class LoopConstants:
+    """Geometry-only constants of the loop (turntable frame, mm).
+
+    ``d = l_Z e1 - r4``; ``K1 = 2 d^T I1 r3``, ``K2 = 2 d^T Sz r3`` (mm^2), ``A = hypot(K1, K2)``,
+    ``phi = atan2(K2, K1)``; ``K3 = l_Y^2 - K0`` with ``K0 = |d|^2 + |r3|^2 + 2 d^T I2 r3``;
+    ``interval`` the reachable l_Y range ``(| |d_xy| - |r3_xy| |, |d_xy| + |r3_xy|)``;
+    ``branch`` the sign s of the assembly mode (+1 or -1).
+    """
+
+    d: np.ndarray
+    K1: float
+    K2: float
+    K0: float
+    A: float
+    phi: float
+    d_xy: float
+    r3_xy: float
+    interval: tuple[float, float]
+    branch: int
+
+
+def loop_constants(geom: Geometry) -> LoopConstants:
+    """The constants of :class:`LoopConstants` for ``geom`` (paper eq. 46)."""
+    d = geom.l_Z * e1 - geom.r4
+    r3 = geom.r3
+    K1 = 2 * d @ I1 @ r3
+    K2 = 2 * d @ Sz @ r3
+    K0 = d @ d + r3 @ r3 + 2 * d @ I2 @ r3
+    d_xy, r3_xy = float(np.hypot(d[0], d[1])), float(np.hypot(r3[0], r3[1]))
+    phi = float(np.arctan2(K2, K1))
+    side = float(wrap_angle(geom.theta2_guess - phi))
+    return LoopConstants(
+        d=d, K1=float(K1), K2=float(K2), K0=float(K0), A=float(np.hypot(K1, K2)), phi=phi,
+        d_xy=d_xy, r3_xy=r3_xy, interval=(abs(d_xy - r3_xy), d_xy + r3_xy),
+        branch=1 if side > 0 else -1,
+    )
+
+
+def check_branch(geom: Geometry, source: str) -> None:
+    """Raise :class:`InputError` if the loop is degenerate or ``theta2_guess`` cannot pick a branch."""
+    c = loop_constants(geom)
+    if c.d_xy == 0 or c.r3_xy == 0:
+        raise InputError(
+            f"{source}: geometry: the cylinder hinges O4 and O5 lie on the boom pivot axis "
+            f"(|d_xy| = {c.d_xy:g} mm, |r3_xy| = {c.r3_xy:g} mm): l_Y cannot move the boom"
+        )
+    side = float(wrap_angle(geom.theta2_guess - c.phi))
+    if min(abs(side), np.pi - abs(side)) < BRANCH_AMBIGUITY:
+        raise InputError(
+            f"{source}: geometry.theta2_guess = {geom.theta2_guess!r} rad lies on the line between the two "
+            f"assembly modes (phi = {c.phi:.12g} rad); choose a guess away from phi and phi + pi"
+        )
+
+
+def reachable_interval(geom: Geometry) -> tuple[float, float]:
+    """``(lo, hi)`` in mm: the l_Y for which the loop closes (MODEL.md)."""
+    return loop_constants(geom).interval
+
+
+def _unreachable(c: LoopConstants, l_Y: np.ndarray, issues: list | None) -> np.ndarray:
+    lo, hi = c.interval
+    bad = ~((l_Y >= lo) & (l_Y <= hi)) & np.isfinite(l_Y)
+    flag_rows(bad, lambda i: UnreachableError(
+        f"l_Y = {l_Y[i]:.10g} mm is unreachable: the loop closes only for l_Y in [{lo:.10g}, {hi:.10g}] mm",
+        value=float(l_Y[i]), interval=(lo, hi), index=i), issues)
+    return bad
+
+
+def theta2_closed_form(geom: Geometry, l_Y, *, issues: list | None = None) -> np.ndarray:
+    """Boom angle theta2 (rad, in (-pi, pi]) from l_Y (mm), ``theta2 = phi + s acos(K3 / A)``.
+
+    ``l_Y``: ``(n_states,)``.  An unreachable l_Y raises :class:`UnreachableError`
+    (or, with an ``issues`` list, gives NaN and is recorded there).
+    """
+    c = loop_constants(geom)
+    l_Y = np.asarray(l_Y, dtype=float)
+    bad = _unreachable(c, l_Y, issues)
+    x = np.clip((l_Y**2 - c.K0) / c.A, -1.0, 1.0)
+    theta2 = wrap_angle(c.phi + c.branch * np.arccos(x))
+    return np.where(bad, np.nan, theta2)
+
+
+def theta2_newton(
+    geom: Geometry, l_Y, *, issues: list | None = None, tol: float = NEWTON_TOL, max_iter: int = NEWTON_MAX_ITER
+) -> np.ndarray:
+    """Boom angle theta2 (rad, in (-pi, pi]) by Newton's method on the paper's system (eq. 45).
+
+    Unknowns ``(p, q) = (cos theta2, sin theta2)``, all states at once, every state
+    started from ``theta2_guess`` as the paper starts fsolve.  Why that start finds
+    the branch root: the first step lands on the line ``K1 p + K2 q = K3`` on the
+    guess's side of phi (the tangent to the unit circle at the guess meets the line
+    there), and the later steps are Newton's iteration for ``t^2 = 1 - (K3/A)^2``
+    along the line, which never changes the sign of t.  States whose step is
+    still above ``tol`` after ``max_iter`` steps raise :class:`ConvergenceError`.
+    """
+    c = loop_constants(geom)
+    l_Y = np.asarray(l_Y, dtype=float)
+    bad = _unreachable(c, l_Y, issues)
+    K3 = np.where(bad, np.nan, l_Y**2 - c.K0)
+    p = np.full(l_Y.shape, np.cos(geom.theta2_guess))
+    q = np.full(l_Y.shape, np.sin(geom.theta2_guess))
+    active = np.isfinite(K3)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for _ in range(max_iter):
+            if not active.any():
+                break
+            pa, qa, K3a = p[active], q[active], K3[active]
+            F1 = c.K1 * pa + c.K2 * qa - K3a
+            F2 = pa**2 + qa**2 - 1
+            det = 2 * (c.K1 * qa - c.K2 * pa)
+            dp = (2 * qa * F1 - c.K2 * F2) / det
+            dq = (c.K1 * F2 - 2 * pa * F1) / det
+            p[active] = pa - dp
+            q[active] = qa - dq
+            step = np.maximum(np.abs(dp), np.abs(dq))
+            still = ~(step <= tol)  # NaN steps (det = 0) stay active and so fail
+            active[np.flatnonzero(active)[~still]] = False
+    flag_rows(active, lambda i: ConvergenceError(
+        f"Newton's method on the loop did not converge for l_Y = {l_Y[i]:.10g} mm within {max_iter} steps "
+        f"(tolerance {tol:g}); use solver='closed-form'", index=i), issues)
+    theta2 = wrap_angle(np.arctan2(q, p))
+    return np.where(bad | active, np.nan, theta2)
+
+
+def cylinder_angle(geom: Geometry, theta2) -> np.ndarray:
+    """theta4 (rad, in (-pi, pi]): the cylinder's direction from eq. 26, ``l_Y R4 e1 = d + R2 r3``.
+
+    ``theta2``: ``(n_states,)`` rad; no iteration is needed (eq. 47).
+    """
+    cyl = loop_constants(geom).d + apply(Rz(theta2), geom.r3)
+    return np.arctan2(cyl[..., 1], cyl[..., 0])
+
+
+def stroke_range(geom: Geometry) -> dict[str, tuple[float, float]]:
+    """theta2 and theta4 (rad) at the two ends of the reachable l_Y interval (both ends are singular poses)."""
+    lo, hi = reachable_interval(geom)
+    theta2 = theta2_closed_form(geom, np.array([lo, hi]))
+    theta4 = cylinder_angle(geom, theta2)
+    return {"l_Y": (lo, hi), "theta2": tuple(theta2.tolist()), "theta4": tuple(theta4.tolist())}
+
+
+@dataclass(frozen=True)
+class LoopState:
+    """Boom and lift-cylinder motion for n states; every field ``(n_states,)``.
+
+    theta2, theta4 in rad in (-pi, pi]; omega in rad/s; alpha in rad/s^2.  theta4 is
+    the cylinder's angle about z at O4 in the turntable frame; ``b1`` (mm^2) is the
+    loop's Jacobian term of eq. 38 (zero at a singular pose).
+    """
+
+    theta2: np.ndarray
+    omega2: np.ndarray
+    alpha2: np.ndarray
+    theta4: np.ndarray
+    omega4: np.ndarray
+    alpha4: np.ndarray
+    b1: np.ndarray
+
+
+def solve_loop(
+    geom: Geometry, l_Y, l_Y_dot=0.0, l_Y_ddot=0.0, *, solver: Solver = "closed-form", issues: list | None = None
+) -> LoopState:
+    """theta2, theta4 and their rates from the lift-cylinder motion (paper Table 1, first column).
+
+    ``l_Y``, ``l_Y_dot``, ``l_Y_ddot``: mm, mm/s, mm/s^2, broadcastable ``(n_states,)``.
+    Raises :class:`UnreachableError`, :class:`SingularPoseError` or
+    :class:`ConvergenceError` for the first bad state; with an ``issues`` list
+    those states give NaN (positions stay finite at a singular pose, rates do not).
+    """
+    if solver not in SOLVERS:
+        raise InputError(f"solver {solver!r} is not one of {', '.join(SOLVERS)}")
+    l_Y, l_Y_dot, l_Y_ddot = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (l_Y, l_Y_dot, l_Y_ddot)))
+    solve = theta2_closed_form if solver == "closed-form" else theta2_newton
+    theta2 = solve(geom, l_Y, issues=issues)
+    c = loop_constants(geom)
+    R2 = Rz(theta2)
+    R2_Sz_r3 = apply(R2, Sz @ geom.r3)
+    R2_Sz2_r3 = apply(R2, Sz @ Sz @ geom.r3)
+    b1 = R2_Sz_r3 @ c.d
+    b2 = R2_Sz2_r3 @ c.d
+    ratio = np.abs(b1) / (c.d_xy * c.r3_xy)
+    singular = ratio <= SINGULAR_TOLERANCE
+    flag_rows(singular, lambda i: SingularPoseError(
+        f"l_Y = {l_Y[i]:.10g} mm puts the lift cylinder in line with the boom pivot "
+        f"(|b1| / (|d_xy| |r3_xy|) = {ratio[i]:.3g} <= {SINGULAR_TOLERANCE:g}): omega2 is unbounded; "
+        f"keep l_Y strictly inside ({c.interval[0]:.10g}, {c.interval[1]:.10g}) mm", ratio=float(ratio[i]), index=i),
+        issues)
+    b1 = np.where(singular, np.nan, b1)
+
+    theta4 = cylinder_angle(geom, theta2)
+    R4T = np.swapaxes(Rz(theta4), -1, -2)
+    g1 = apply(R4T, R2_Sz_r3) @ e2  # e2^T R4^T R2 Sz r3
+    g2 = apply(R4T, R2_Sz2_r3) @ e2  # e2^T R4^T R2 Sz^2 r3
+
+    omega2 = l_Y * l_Y_dot / b1
+    alpha2 = (l_Y * l_Y_ddot + l_Y_dot**2 - b2 * omega2**2) / b1
+    omega4 = omega2 * g1 / l_Y
+    alpha4 = (alpha2 * g1 + omega2**2 * g2 - 2 * l_Y_dot * omega4) / l_Y
+    return LoopState(theta2=theta2, omega2=omega2, alpha2=alpha2, theta4=theta4, omega4=omega4, alpha4=alpha4, b1=b1)

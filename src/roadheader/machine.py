@@ -1,0 +1,236 @@
+"""The machine description: geometry, picks and stroke limits, and its TOML file format.
+
+A machine file (lengths mm, angles rad; MODEL.md "Geometry parameters")::
+
+    name = "paper-2016"
+    [geometry]
+    l_Z = 1270.0                  # O1 -> O2 along turntable x
+    l_J = 696.0                   # O2 -> O6 along boom x
+    r2 = [1360.0, 165.0, 0.0]     # O3 from O7, boom frame
+    r3 = [20.0, -510.0, 0.0]      # O5 (rod hinge) from O2, boom frame
+    r4 = [-618.0, -461.0, 0.0]    # O4 (base hinge) from O1, turntable frame
+    pinion_radius = 1500.0        # rho, H = rho * theta1
+    theta2_guess = 0.0            # optional: picks the assembly branch
+    [[picks]]
+    name = "paper"                # optional
+    r1 = [79.0, 591.0, 515.0]     # pick tip from O3, head frame
+    [limits]                      # optional, each [min, max]
+    l_Y = [1900.0, 2400.0]
+
+:func:`load_machine` accepts such a file or a preset name (``paper-2016``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Annotated
+
+import numpy as np
+from pydantic import Field, model_validator
+
+from .config import Strict, read_toml, validate
+from .errors import InputError
+from .loop import check_branch, loop_constants, stroke_range
+
+Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
+Interval = Annotated[list[float], Field(min_length=2, max_length=2)]
+
+#: Relative tolerance of the planarity check r3_z == r4_z (MODEL.md: the cylinder moves in a plane normal to z).
+PLANE_TOLERANCE = 1e-9
+
+
+class _GeometryFile(Strict):
+    l_Z: float = Field(gt=0, description="O1 -> O2 along turntable x, mm > 0")
+    l_J: float = Field(gt=0, description="O2 -> O6 along boom x, mm > 0")
+    r2: Vec3 = Field(description="O3 (head centre) from O7 in the boom frame, [x, y, z] mm")
+    r3: Vec3 = Field(description="O5 (cylinder rod hinge) from O2 in the boom frame, [x, y, z] mm")
+    r4: Vec3 = Field(description="O4 (cylinder base hinge) from O1 in the turntable frame, [x, y, z] mm")
+    pinion_radius: float = Field(gt=0, description="slew pinion pitch radius rho (H = rho theta1), mm > 0")
+    theta2_guess: float = Field(0.0, description="boom angle (rad) near the assembled pose; selects the branch")
+
+    @model_validator(mode="after")
+    def _planar(self):
+        r3z, r4z = self.r3[2], self.r4[2]
+        scale = max(1.0, abs(r3z), abs(r4z))
+        if abs(r3z - r4z) > PLANE_TOLERANCE * scale:
+            raise ValueError(
+                f"r3_z = {r3z} mm and r4_z = {r4z} mm differ: the lift cylinder must move in a plane normal "
+                "to z (MODEL.md), so r3[2] must equal r4[2]"
+            )
+        return self
+
+
+class _PickFile(Strict):
+    name: str | None = Field(None, min_length=1, description="pick name (default: its 1-based position)")
+    r1: Vec3 = Field(description="pick tip from O3 in the head frame, [x, y, z] mm")
+
+
+def _ordered(lo_hi: list[float], key: str) -> tuple[float, float]:
+    lo, hi = lo_hi
+    if not lo < hi:
+        raise ValueError(f"limits.{key} = [{lo}, {hi}] must be [min, max] with min < max")
+    return lo, hi
+
+
+class _LimitsFile(Strict):
+    l_Y: Interval | None = Field(None, description="[min, max] lift-cylinder length, mm")
+    l_S: Interval | None = Field(None, description="[min, max] slip-sleeve stroke, mm")
+    H: Interval | None = Field(None, description="[min, max] slew rack displacement, mm")
+    theta1: Interval | None = Field(None, description="[min, max] slew angle, rad")
+
+    @model_validator(mode="after")
+    def _check(self):
+        for key in ("l_Y", "l_S", "H", "theta1"):
+            if getattr(self, key) is not None:
+                _ordered(getattr(self, key), key)
+        if self.H is not None and self.theta1 is not None:
+            raise ValueError("give the slew limit as H (mm) or as theta1 (rad), not both")
+        return self
+
+
+class _MachineFile(Strict):
+    name: str = Field(min_length=1, description="machine name")
+    geometry: _GeometryFile
+    picks: list[_PickFile] = Field(min_length=1, description="at least one [[picks]] table with r1 = [x, y, z] mm")
+    limits: _LimitsFile = _LimitsFile()
+
+
+def _frozen(a) -> np.ndarray:
+    a = np.array(a, dtype=float)
+    a.flags.writeable = False
+    return a
+
+
+@dataclass(frozen=True)
+class Geometry:
+    """Link geometry (MODEL.md "Geometry parameters"); lengths mm, vectors ``(3,)`` in the frames stated."""
+
+    l_Z: float
+    l_J: float
+    r2: np.ndarray
+    r3: np.ndarray
+    r4: np.ndarray
+    pinion_radius: float
+    theta2_guess: float = 0.0
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Actuator stroke limits, each ``(min, max)`` or None (unlimited).
+
+    ``l_Y``, ``l_S``, ``H`` in mm, ``theta1`` in rad; at most one of ``H``/``theta1``.
+    """
+
+    l_Y: tuple[float, float] | None = None
+    l_S: tuple[float, float] | None = None
+    H: tuple[float, float] | None = None
+    theta1: tuple[float, float] | None = None
+
+
+@dataclass(frozen=True)
+class Machine:
+    """A roadheader: geometry, picks, limits, and what was assumed to describe it.
+
+    ``r1`` is ``(n_picks, 3)`` mm in the head frame (O3), in the order of ``pick_names``.
+    ``assumptions`` are the plain-language statements ``machine show`` prints.
+    """
+
+    name: str
+    geometry: Geometry
+    pick_names: tuple[str, ...]
+    r1: np.ndarray
+    limits: Limits = Limits()
+    source: str = "(in memory)"
+    assumptions: tuple[str, ...] = field(default=())
+
+    @property
+    def n_picks(self) -> int:
+        return len(self.pick_names)
+
+
+#: What the preset file cannot say in its keys: why its values are what they are.
+PRESET_ASSUMPTIONS = {
+    "paper-2016": (
+        "Geometry of Bai, Ma, Ge (2016), section 8. The printed text lost its minus signs; with all values "
+        "positive l_Y0 = 2096 mm cannot be assembled (l_Y would range over [288, 1308] mm). Reconstruction "
+        "(MODEL.md): r4 = [-618, -461, 0] (cylinder base behind and below the slew axis) and "
+        "r3 = [20, -510, 0] (rod hinge under the boom), so extending the cylinder raises the boom.",
+        "The paper never gives the slew pinion radius: rho = 1500 mm is assumed (theta1 = H / rho).",
+    )
+}
+
+
+def machine_from_file_data(data: dict, source: str, preset: str | None = None) -> Machine:
+    """Build a :class:`Machine` from parsed TOML ``data``; ``source`` names it in errors."""
+    spec = validate(_MachineFile, data, source)
+    g = spec.geometry
+    names = []
+    for i, pick in enumerate(spec.picks, start=1):
+        name = pick.name if pick.name is not None else str(i)
+        if name in names:
+            raise InputError(f"{source}: picks[{i - 1}].name: duplicate pick name {name!r}; names must be unique")
+        names.append(name)
+    assumptions = list(PRESET_ASSUMPTIONS.get(preset, ()))
+    if "theta2_guess" not in data["geometry"]:
+        assumptions.append("theta2_guess not given: 0 rad is used to select the assembly branch.")
+    lim = spec.limits
+    return Machine(
+        name=spec.name,
+        geometry=Geometry(
+            l_Z=g.l_Z, l_J=g.l_J, r2=_frozen(g.r2), r3=_frozen(g.r3), r4=_frozen(g.r4),
+            pinion_radius=g.pinion_radius, theta2_guess=g.theta2_guess,
+        ),
+        pick_names=tuple(names),
+        r1=_frozen([p.r1 for p in spec.picks]),
+        limits=Limits(**{k: (tuple(v) if v is not None else None) for k, v in lim.model_dump().items()}),
+        source=source,
+        assumptions=tuple(assumptions),
+    )
+
+
+def load_machine(spec: str | Path) -> Machine:
+    """Load a machine file (TOML) or a preset by name; raises :class:`InputError` on any defect."""
+    data, source, is_preset = read_toml(spec, "machine")
+    machine = machine_from_file_data(data, source, preset=str(spec) if is_preset else None)
+    check_branch(machine.geometry, source)
+    return machine
+
+
+def _vec(v) -> str:
+    return "[" + ", ".join(f"{x:g}" for x in v) + "]"
+
+
+def describe_machine(machine: Machine) -> str:
+    """The text ``roadheader machine show`` prints: geometry, loop range, branch, limits, picks, assumptions."""
+    g = machine.geometry
+    c = loop_constants(g)
+    rng = stroke_range(g)
+    deg = np.degrees
+    lines = [
+        f"machine {machine.name}  ({machine.source})",
+        "geometry (mm; frames of MODEL.md: x forward, y up, z lateral)",
+        f"  l_Z = {g.l_Z:g}    O1 -> O2 along turntable x",
+        f"  l_J = {g.l_J:g}    O2 -> O6 along boom x",
+        f"  r2  = {_vec(g.r2)}    O3 (head centre) from O7, boom frame",
+        f"  r3  = {_vec(g.r3)}    O5 (cylinder rod hinge) from O2, boom frame",
+        f"  r4  = {_vec(g.r4)}    O4 (cylinder base hinge) from O1, turntable frame",
+        f"  pinion_radius rho = {g.pinion_radius:g}    theta1 = H / rho",
+        "lift-cylinder loop",
+        f"  reachable l_Y: [{rng['l_Y'][0]:.6f}, {rng['l_Y'][1]:.6f}] mm (both ends singular: cylinder in line with the boom pivot)",
+        f"  theta2 over it: {deg(rng['theta2'][0]):.4f} .. {deg(rng['theta2'][1]):.4f} deg"
+        f"  ({rng['theta2'][0]:.6f} .. {rng['theta2'][1]:.6f} rad)",
+        f"  theta4 over it: {deg(rng['theta4'][0]):.4f} .. {deg(rng['theta4'][1]):.4f} deg",
+        f"  branch: theta2 = phi {'+' if c.branch > 0 else '-'} acos(K3 / A), phi = {deg(c.phi):.4f} deg: "
+        f"the root nearest theta2_guess = {g.theta2_guess:g} rad",
+        "limits",
+    ]
+    given = [(k, v) for k, v in vars(machine.limits).items() if v is not None]
+    lines += [f"  {k} = [{v[0]:g}, {v[1]:g}] {'rad' if k == 'theta1' else 'mm'}" for k, v in given] or ["  none given"]
+    radius = np.hypot(machine.r1[:, 0], machine.r1[:, 1])
+    lines.append(f"picks: {machine.n_picks}  (radius about the head axis {radius.min():g} .. {radius.max():g} mm, "
+                 f"axial z {machine.r1[:, 2].min():g} .. {machine.r1[:, 2].max():g} mm)")
+    lines += [f"  {name}: r1 = {_vec(r)}" for name, r in zip(machine.pick_names, machine.r1)]
+    lines.append("assumptions")
+    lines += [f"  - {a}" for a in machine.assumptions] or ["  - none beyond MODEL.md"]
+    return "\n".join(lines)
