@@ -31,7 +31,7 @@ from .errors import InputError, LimitError, NonFiniteError, flag_rows
 from .loop import LoopState, Solver, solve_loop
 from .machine import Machine
 from .picks import PickMotion, pick_motion
-from .rotations import wrap_angle
+from .rotations import as_float, wrap_angle
 
 SLEW_ANGLE = ("theta1", "omega1", "alpha1")
 SLEW_RACK = ("H", "H_dot", "H_ddot")
@@ -100,7 +100,7 @@ def make_states(machine: Machine, columns: Mapping[str, object]) -> States:
     missing = [k for k in ("l_Y", "l_S", first) if k not in columns]
     if missing:
         raise InputError(f"missing required state(s) {', '.join(missing)} (need l_Y, l_S and theta1 or H)")
-    arrays = {k: np.asarray(v, dtype=float) for k, v in columns.items()}
+    arrays = {k: as_float(v) for k, v in columns.items()}
     for k, a in arrays.items():
         if a.ndim > 1:
             raise InputError(f"state {k} has shape {a.shape}; give a 1-D array (n_states,) or a scalar")

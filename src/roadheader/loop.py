@@ -31,7 +31,7 @@ from typing import TYPE_CHECKING, Literal
 import numpy as np
 
 from .errors import ConvergenceError, InputError, SingularPoseError, UnreachableError, flag_rows
-from .rotations import I1, I2, Rz, Sz, apply, e1, e2, wrap_angle
+from .rotations import I1, I2, Rz, Sz, apply, as_float, e1, e2, wrap_angle
 
 if TYPE_CHECKING:
     from .machine import Geometry
@@ -124,7 +124,7 @@ def theta2_closed_form(geom: Geometry, l_Y, *, issues: list | None = None) -> np
     (or, with an ``issues`` list, gives NaN and is recorded there).
     """
     c = loop_constants(geom)
-    l_Y = np.asarray(l_Y, dtype=float)
+    l_Y = as_float(l_Y)
     bad = _unreachable(c, l_Y, issues)
     x = np.clip((l_Y**2 - c.K0) / c.A, -1.0, 1.0)
     theta2 = wrap_angle(c.phi + c.branch * np.arccos(x))
@@ -145,11 +145,11 @@ def theta2_newton(
     still above ``tol`` after ``max_iter`` steps raise :class:`ConvergenceError`.
     """
     c = loop_constants(geom)
-    l_Y = np.asarray(l_Y, dtype=float)
+    l_Y = as_float(l_Y)
     bad = _unreachable(c, l_Y, issues)
     K3 = np.where(bad, np.nan, l_Y**2 - c.K0)
-    p = np.full(l_Y.shape, np.cos(geom.theta2_guess))
-    q = np.full(l_Y.shape, np.sin(geom.theta2_guess))
+    p = np.full(l_Y.shape, np.cos(geom.theta2_guess), dtype=l_Y.dtype)
+    q = np.full(l_Y.shape, np.sin(geom.theta2_guess), dtype=l_Y.dtype)
     active = np.isfinite(K3)
     with np.errstate(divide="ignore", invalid="ignore"):
         for _ in range(max_iter):
@@ -220,7 +220,7 @@ def solve_loop(
     """
     if solver not in SOLVERS:
         raise InputError(f"solver {solver!r} is not one of {', '.join(SOLVERS)}")
-    l_Y, l_Y_dot, l_Y_ddot = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (l_Y, l_Y_dot, l_Y_ddot)))
+    l_Y, l_Y_dot, l_Y_ddot = np.broadcast_arrays(*map(as_float, (l_Y, l_Y_dot, l_Y_ddot)))
     solve = theta2_closed_form if solver == "closed-form" else theta2_newton
     theta2 = solve(geom, l_Y, issues=issues)
     c = loop_constants(geom)

@@ -37,7 +37,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .rotations import Ry, Rz, Sy, Sz, apply, e1
+from .rotations import Ry, Rz, Sy, Sz, apply, as_float, e1
 
 if TYPE_CHECKING:
     from .machine import Geometry
@@ -67,8 +67,8 @@ def pick_motion(
     ``r1``: ``(n_picks, 3)`` mm, head frame.  Angles rad, rates rad/s, rad/s^2;
     ``l_S`` mm, mm/s, mm/s^2; each ``(n_states,)`` (or broadcastable to it).
     """
-    r1 = np.asarray(r1, dtype=float)
-    per_state = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (
+    r1 = as_float(r1)
+    per_state = np.broadcast_arrays(*map(as_float, (
         theta1, omega1, alpha1, theta2, omega2, alpha2, theta3, omega3, alpha3, l_S, l_S_dot, l_S_ddot)))
     # (n_states, 1, 1) so that they scale (n_states, n_picks, 3) vectors.
     (theta1, omega1, alpha1, theta2, omega2, alpha2,

@@ -35,14 +35,15 @@ e1 = _constant([1, 0, 0])
 e2 = _constant([0, 1, 0])
 
 
-def _float(a) -> np.ndarray:
+def as_float(a) -> np.ndarray:
+    """``a`` as a float array: float64, or a wider float dtype (np.longdouble) if it has one."""
     a = np.asarray(a)
     return a.astype(np.result_type(a.dtype, np.float64), copy=False)
 
 
 def Ry(a) -> np.ndarray:
     """Rotation by ``a`` (rad) about y; shape ``a.shape + (3, 3)``."""
-    a = _float(a)
+    a = as_float(a)
     c, s = np.cos(a), np.sin(a)
     out = np.zeros(a.shape + (3, 3), dtype=a.dtype)
     out[..., 0, 0] = c
@@ -55,7 +56,7 @@ def Ry(a) -> np.ndarray:
 
 def Rz(a) -> np.ndarray:
     """Rotation by ``a`` (rad) about z; shape ``a.shape + (3, 3)``."""
-    a = _float(a)
+    a = as_float(a)
     c, s = np.cos(a), np.sin(a)
     out = np.zeros(a.shape + (3, 3), dtype=a.dtype)
     out[..., 0, 0] = c
@@ -77,5 +78,6 @@ def apply(M: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 def wrap_angle(a) -> np.ndarray:
     """Angle(s) in rad mapped to (-pi, pi]; NaN stays NaN."""
-    a = _float(a)
-    return np.pi - np.mod(np.pi - a, 2 * np.pi)
+    a = as_float(a)
+    pi = np.arccos(np.array(-1, dtype=a.dtype))  # pi in a's own precision, so wrapping adds no float64 error
+    return pi - np.mod(pi - a, 2 * pi)

@@ -1,0 +1,62 @@
+"""Hypothesis strategies: random assemblable machines (either branch) and random states with non-zero rates."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from hypothesis import assume
+from hypothesis import strategies as st
+
+from roadheader.loop import loop_constants
+from roadheader.machine import Geometry, Machine
+from roadheader.rotations import wrap_angle
+
+
+def _f(lo, hi):
+    return st.floats(lo, hi, allow_nan=False, allow_infinity=False)
+
+
+def vec(lo, hi):
+    return st.tuples(_f(lo, hi), _f(lo, hi), _f(lo, hi)).map(np.array)
+
+
+@st.composite
+def machines(draw, n_picks=st.integers(1, 4), branch=st.sampled_from([-1, 1])) -> Machine:
+    """A random machine whose loop is well away from degenerate: |d_xy|, |r3_xy| >= 100 mm.
+
+    The assembly branch is drawn too: theta2_guess is put 0.2 .. pi - 0.2 rad to either side of phi.
+    """
+    z = draw(_f(-400, 400))
+    r3 = np.array([draw(_f(-1200, 1200)), draw(_f(-1200, 1200)), z])
+    r4 = np.array([draw(_f(-1500, 1500)), draw(_f(-1500, 1500)), z])
+    g = Geometry(l_Z=draw(_f(300, 2500)), l_J=draw(_f(100, 1500)), r2=draw(vec(-1500, 1500)), r3=r3, r4=r4,
+                 pinion_radius=draw(_f(200, 3000)))
+    c = loop_constants(g)
+    assume(c.d_xy >= 100 and c.r3_xy >= 100)
+    s = draw(branch)
+    g = dataclasses.replace(g, theta2_guess=float(wrap_angle(c.phi + s * draw(_f(0.2, np.pi - 0.2)))))
+    p = draw(n_picks)
+    r1 = np.array([draw(vec(-900, 900)) for _ in range(p)])
+    return Machine(name="random", geometry=g, pick_names=tuple(f"p{j}" for j in range(p)), r1=r1)
+
+
+def l_Y_at(machine: Machine, x) -> np.ndarray:
+    """The l_Y (mm) with K3 / A = x, x in [-1, 1] (the ends are the singular poses)."""
+    c = loop_constants(machine.geometry)
+    return np.sqrt(c.K0 + c.A * np.asarray(x, dtype=float))
+
+
+@st.composite
+def states(draw, machine: Machine, x_max: float = 0.95) -> dict[str, float]:
+    """One state, slew as theta1, with non-zero rates and accelerations of every actuator.
+
+    The lift stays where K3 / A is within +-x_max (away from the singular ends).
+    """
+    return {
+        "theta1": draw(_f(-np.pi, np.pi)), "omega1": draw(_f(-0.1, 0.1)), "alpha1": draw(_f(-0.05, 0.05)),
+        "l_Y": float(l_Y_at(machine, draw(_f(-x_max, x_max)))),
+        "l_Y_dot": draw(_f(-30, 30)), "l_Y_ddot": draw(_f(-10, 10)),
+        "l_S": draw(_f(0, 1000)), "l_S_dot": draw(_f(-30, 30)), "l_S_ddot": draw(_f(-10, 10)),
+        "theta3": draw(_f(-np.pi, np.pi)), "omega3": draw(_f(-3, 3)), "alpha3": draw(_f(-1, 1)),
+    }
