@@ -141,8 +141,9 @@ def theta2_newton(
     the branch root: the first step lands on the line ``K1 p + K2 q = K3`` on the
     guess's side of phi (the tangent to the unit circle at the guess meets the line
     there), and the later steps are Newton's iteration for ``t^2 = 1 - (K3/A)^2``
-    along the line, which never changes the sign of t.  States whose step is
-    still above ``tol`` after ``max_iter`` steps raise :class:`ConvergenceError`.
+    along the line, which never changes the sign of t.  A state is solved when
+    its residuals are at round-off level or its step is below ``tol``; states not
+    solved after ``max_iter`` steps raise :class:`ConvergenceError`.
     """
     c = loop_constants(geom)
     l_Y = as_float(l_Y)
@@ -155,17 +156,22 @@ def theta2_newton(
         for _ in range(max_iter):
             if not active.any():
                 break
-            pa, qa, K3a = p[active], q[active], K3[active]
+            idx = np.flatnonzero(active)
+            pa, qa, K3a = p[idx], q[idx], K3[idx]
             F1 = c.K1 * pa + c.K2 * qa - K3a
             F2 = pa**2 + qa**2 - 1
+            # Residuals at round-off level: near the singular ends det -> 0 and the step
+            # cannot shrink below eps / det, so a step test alone would never be met.
+            eps = np.finfo(pa.dtype).eps
+            solved = (np.abs(F1) <= 8 * eps * (np.abs(c.K1 * pa) + np.abs(c.K2 * qa) + np.abs(K3a))) & (
+                np.abs(F2) <= 8 * eps)
             det = 2 * (c.K1 * qa - c.K2 * pa)
-            dp = (2 * qa * F1 - c.K2 * F2) / det
-            dq = (c.K1 * F2 - 2 * pa * F1) / det
-            p[active] = pa - dp
-            q[active] = qa - dq
+            dp = np.where(solved, 0, (2 * qa * F1 - c.K2 * F2) / det)
+            dq = np.where(solved, 0, (c.K1 * F2 - 2 * pa * F1) / det)
+            p[idx] = pa - dp
+            q[idx] = qa - dq
             step = np.maximum(np.abs(dp), np.abs(dq))
-            still = ~(step <= tol)  # NaN steps (det = 0) stay active and so fail
-            active[np.flatnonzero(active)[~still]] = False
+            active[idx[solved | (step <= tol)]] = False  # NaN steps (det = 0) stay active and so fail
     flag_rows(active, lambda i: ConvergenceError(
         f"Newton's method on the loop did not converge for l_Y = {l_Y[i]:.10g} mm within {max_iter} steps "
         f"(tolerance {tol:g}); use solver='closed-form'", index=i), issues)
