@@ -12,7 +12,7 @@ from __future__ import annotations
 import tomllib
 from importlib import resources
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, Literal, TypeVar, get_args, get_origin
 
 from pydantic import BaseModel, ConfigDict, ValidationError
 
@@ -60,29 +60,41 @@ def read_toml(spec: str | Path, kind: str) -> tuple[dict[str, Any], str, bool]:
         raise InputError(f"{source}: not valid TOML: {exc}") from None
 
 
-def _description(model: type[BaseModel], loc: tuple) -> str | None:
-    """The ``Field(description=...)`` of the field at ``loc``, walking nested models."""
-    current: Any = model
-    found = None
-    for part in loc:
-        fields = getattr(current, "model_fields", None)
-        if not fields or not isinstance(part, str) or part not in fields:
-            continue
-        info = fields[part]
-        found = info.description or found
-        current = _inner_model(info.annotation)
-    return found
-
-
-def _inner_model(annotation: Any) -> Any:
-    """The BaseModel inside ``X | None``, ``list[X]``, ``dict[str, X]``; else the annotation."""
+def _models_in(annotation: Any) -> list[type[BaseModel]]:
+    """The BaseModel classes inside an annotation such as ``X | None`` or ``Annotated[A | B, ...]``."""
     if isinstance(annotation, type) and issubclass(annotation, BaseModel):
-        return annotation
-    for arg in getattr(annotation, "__args__", ()):
-        inner = _inner_model(arg)
-        if isinstance(inner, type) and issubclass(inner, BaseModel):
-            return inner
-    return annotation
+        return [annotation]
+    return [m for arg in get_args(annotation) for m in _models_in(arg)]
+
+
+def _tag_matches(model: type[BaseModel], tag: Any) -> bool:
+    return any(tag in get_args(f.annotation) for f in model.model_fields.values()
+               if get_origin(f.annotation) is Literal)
+
+
+def _walk(model: type[BaseModel], loc: tuple) -> tuple[type[BaseModel] | None, str | None]:
+    """Follow an error location (with union tags) from ``model``.
+
+    Returns the model that holds the last key and that key's description.
+    """
+    current: type[BaseModel] | None = model
+    holder, description = model, None
+    candidates: list[type[BaseModel]] = []
+    for part in loc:
+        if candidates:  # inside a tagged union: this part is the tag
+            chosen = [m for m in candidates if _tag_matches(m, part)]
+            current, candidates = (chosen[0] if chosen else None), []
+            if chosen:
+                continue
+        if current is None or part not in current.model_fields:
+            holder, description = current, None
+            continue
+        info = current.model_fields[part]
+        holder, description = current, info.description
+        models = _models_in(info.annotation)
+        current = models[0] if len(models) == 1 else None
+        candidates = models if len(models) > 1 else []
+    return holder, description
 
 
 def validate(model: type[M], data: dict[str, Any], source: str, tags: frozenset[str] = frozenset()) -> M:
@@ -97,9 +109,10 @@ def validate(model: type[M], data: dict[str, Any], source: str, tags: frozenset[
         err = exc.errors(include_url=False)[0]
         loc = tuple(p for p in err["loc"] if p not in tags)
         key = ".".join(str(p) for p in loc) or "(top level)"
+        holder, desc = _walk(model, err["loc"])
         msg = err["msg"]
         if err["type"] == "extra_forbidden":
-            allowed = _allowed_keys(model, loc[:-1])
+            allowed = ", ".join(holder.model_fields) if holder is not None else "(see the documentation)"
             msg = f"unknown key; valid keys here: {allowed}"
         elif err["type"] == "missing":
             msg = "missing required key"
@@ -107,16 +120,5 @@ def validate(model: type[M], data: dict[str, Any], source: str, tags: frozenset[
             msg = msg[len("Value error, "):]
         else:
             msg = f"{msg} (got {err['input']!r})"
-        desc = _description(model, loc)
         extra = f"; expected: {desc}" if desc and err["type"] != "extra_forbidden" else ""
         raise InputError(f"{source}: {key}: {msg}{extra}") from None
-
-
-def _allowed_keys(model: type[BaseModel], loc: tuple) -> str:
-    current: Any = model
-    for part in loc:
-        fields = getattr(current, "model_fields", None)
-        if fields and isinstance(part, str) and part in fields:
-            current = _inner_model(fields[part].annotation)
-    fields = getattr(current, "model_fields", {})
-    return ", ".join(fields) if fields else "(none)"

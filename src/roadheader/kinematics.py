@@ -95,11 +95,12 @@ def make_states(machine: Machine, columns: Mapping[str, object]) -> States:
         raise InputError(f"unknown state name(s) {', '.join(unknown)}; valid: {', '.join(STATE_NAMES)}")
     angle, rack = [k for k in SLEW_ANGLE if k in columns], [k for k in SLEW_RACK if k in columns]
     if angle and rack:
-        raise InputError(f"slew given both as {', '.join(angle)} and as {', '.join(rack)}; give theta1 (rad) or H (mm)")
+        raise InputError(f"slew given both as {', '.join(angle)} and as {', '.join(rack)}; "
+                         "give the slew as theta1 (rad) or as H (mm), not both")
     slew, first = (SLEW_RACK, "H") if rack else (SLEW_ANGLE, "theta1")
     missing = [k for k in ("l_Y", "l_S", first) if k not in columns]
     if missing:
-        raise InputError(f"missing required state(s) {', '.join(missing)} (need l_Y, l_S and theta1 or H)")
+        raise InputError(f"missing required state(s)/column(s) {', '.join(missing)}: need l_Y, l_S and theta1 or H")
     arrays = {k: as_float(v) for k, v in columns.items()}
     for k, a in arrays.items():
         if a.ndim > 1:

@@ -1,0 +1,146 @@
+"""The forward-kinematics API: shapes, frame conventions, slew forms, limits, row-level errors."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import roadheader as rh
+from roadheader.loop import loop_constants
+from roadheader.machine import Limits
+from roadheader.rotations import Ry, Rz, apply
+from strategies import l_Y_at, machines, states
+
+PAPER = rh.load_machine("paper-2016")
+
+
+def test_shapes():
+    m = dataclasses.replace(PAPER, pick_names=("a", "b", "c"), r1=np.array([[79.0, 591, 515], [0, 600, 0], [1, 2, 3]]))
+    n = 7
+    res = rh.forward(m, {"l_Y": np.linspace(2096, 2200, n), "l_S": 1538.0, "H": np.zeros(n), "omega3": 2.1})
+    assert res["theta2"].shape == (n,) and res["omega4"].shape == (n,)
+    for k in ("x", "vy", "az", "speed"):
+        assert res[k].shape == (n, 3)
+    assert res.picks.position.shape == (n, 3, 3)
+    with pytest.raises(KeyError, match="valid"):
+        res["bogus"]
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.data())
+def test_frame_conventions(data):
+    """The pose is the chain R1 (l_Z e1 + R2 ((l_J + l_S) e1 + r2 + R3 r1)), checked by its invariants."""
+    m = data.draw(machines())
+    s = data.draw(states(m))
+    g = m.geometry
+    res = rh.forward(m, {k: [v] for k, v in s.items()})
+    p = res.picks.position[0]
+    # The slew turns about the vertical y axis through O1: height and horizontal distance are kept.
+    zero = rh.forward(m, {**{k: [v] for k, v in s.items()}, "theta1": [0.0]}).picks.position[0]
+    np.testing.assert_allclose(p, apply(Ry(s["theta1"]), zero), atol=1e-9)
+    # The head turns about its own z axis through O3: each pick keeps its distance from O3.
+    theta2 = res["theta2"][0]
+    o3 = apply(Ry(s["theta1"]), g.l_Z * np.eye(3)[0] + apply(Rz(theta2), (g.l_J + s["l_S"]) * np.eye(3)[0] + g.r2))
+    np.testing.assert_allclose(np.linalg.norm(p - o3, axis=-1), np.linalg.norm(m.r1, axis=-1), rtol=1e-12, atol=1e-9)
+    # The head axis is the boom's z, which the slew turns and the boom pitch leaves alone.
+    axis = apply(Ry(s["theta1"]), [0.0, 0.0, 1.0])
+    np.testing.assert_allclose((p - o3) @ axis, m.r1[:, 2], atol=1e-9)
+
+
+def test_zero_pose_is_a_plain_sum():
+    """At theta1 = theta2 = theta3 = 0 all frames coincide: r = (l_Z + l_J + l_S) e1 + r2 + r1."""
+    g = PAPER.geometry
+    l_Y0 = float(np.linalg.norm(loop_constants(g).d + g.r3))  # the cylinder length at theta2 = 0
+    res = rh.forward(PAPER, {"l_Y": [l_Y0], "l_S": [1000.0], "theta1": [0.0]})
+    assert abs(res["theta2"][0]) < 1e-12
+    np.testing.assert_allclose(res.picks.position[0, 0], [1270 + 696 + 1000 + 1360 + 79, 165 + 591, 515], atol=1e-9)
+
+
+def test_slew_by_rack_equals_slew_by_angle():
+    rho = PAPER.geometry.pinion_radius
+    base = {"l_Y": [2100.0, 2150.0], "l_S": [1538.0, 1600.0], "omega3": [2.1, 2.1]}
+    a = rh.forward(PAPER, {**base, "H": [100.0, -300.0], "H_dot": [5.0, 1.0], "H_ddot": [1.0, 0.0]})
+    b = rh.forward(PAPER, {**base, "theta1": [100 / rho, -300 / rho], "omega1": [5 / rho, 1 / rho],
+                           "alpha1": [1 / rho, 0.0]})
+    for k in ("x", "vz", "az", "theta1", "omega1"):
+        np.testing.assert_allclose(a[k], b[k], rtol=1e-15)
+
+
+def test_theta1_is_reported_in_minus_pi_pi():
+    res = rh.forward(PAPER, {"l_Y": [2100.0], "l_S": [1538.0], "H": [1500.0 * 4.0]})
+    assert res["theta1"][0] == pytest.approx(4.0 - 2 * np.pi)
+
+
+@pytest.mark.parametrize("states, message", [
+    ({"l_Y": [1.0], "l_S": [1.0]}, "missing required"),
+    ({"l_Y": [1.0], "l_S": [1.0], "H": [0.0], "theta1": [0.0]}, "not both"),
+    ({"l_Y": [1.0], "l_S": [1.0], "H": [0.0], "omega1": [0.0]}, "not both"),
+    ({"l_Y": [1.0, 2.0], "l_S": [1.0], "H": [0.0, 0.0]}, "different lengths"),
+    ({"l_Y": [1.0], "l_S": [1.0], "H": [0.0], "ly": [0.0]}, "unknown state name"),
+    ({"l_Y": [[1.0]], "l_S": [1.0], "H": [0.0]}, "1-D"),
+])
+def test_bad_state_mappings(states, message):
+    with pytest.raises(rh.InputError, match=message):
+        rh.forward(PAPER, states)
+
+
+def test_raise_mode_reports_the_earliest_bad_row():
+    lo, hi = rh.reachable_interval(PAPER.geometry)
+    with pytest.raises(rh.RowError) as info:
+        rh.forward(PAPER, {"l_Y": [2100.0, 2100.0, hi + 5], "l_S": [1538.0, np.nan, 1538.0], "H": [0.0, 0.0, 0.0]})
+    assert isinstance(info.value, rh.NonFiniteError) and info.value.index == 1 and info.value.key == "l_S"
+
+
+def test_nan_mode_blanks_only_what_depends_on_the_bad_value():
+    lo, hi = rh.reachable_interval(PAPER.geometry)
+    res = rh.forward(PAPER, {
+        "l_Y": [2100.0, hi + 5, 2100.0, 2100.0], "l_Y_dot": [1.0, 1.0, 1.0, np.nan],
+        "l_S": [1538.0, 1538.0, np.nan, 1538.0], "H": [0.0, 0.0, 0.0, 0.0]}, errors="nan")
+    assert res.bad.tolist() == [False, True, True, True]
+    assert np.isfinite(res["x"][0]).all()
+    assert np.isnan(res["theta2"][1]) and np.isnan(res["x"][1]).all() and np.isfinite(res["theta1"][1])
+    assert np.isfinite(res["theta2"][2]) and np.isnan(res["x"][2]).all()  # the sleeve does not move the boom
+    assert np.isfinite(res["x"][3]).all() and np.isnan(res["omega2"][3]) and np.isnan(res["vx"][3]).all()
+    kinds = {type(err) for _, err in res.issues}
+    assert kinds == {rh.UnreachableError, rh.NonFiniteError}
+
+
+def test_limits():
+    m = dataclasses.replace(PAPER, limits=Limits(l_Y=(2000.0, 2300.0), l_S=(1500.0, 2000.0), H=(-750.0, 750.0)))
+    ok = {"l_Y": [2100.0], "l_S": [1538.0], "H": [0.0]}
+    rh.forward(m, ok)
+    for key, value, unit in (("l_Y", 2350.0, "mm"), ("l_S", 1400.0, "mm"), ("H", 800.0, "mm")):
+        with pytest.raises(rh.LimitError) as info:
+            rh.forward(m, {**ok, key: [value]})
+        assert info.value.key == key and f"limits.{key}" in str(info.value) and unit in str(info.value)
+    # H limits also bound a slew given as theta1 (H = rho theta1)
+    with pytest.raises(rh.LimitError, match="H = 900 mm"):
+        rh.forward(m, {"l_Y": [2100.0], "l_S": [1538.0], "theta1": [0.6]})
+    res = rh.forward(m, {**ok, "l_S": [1400.0, 1538.0], "l_Y": [2100.0, 2100.0], "H": [0.0, 0.0]}, errors="nan")
+    assert res.bad.tolist() == [True, False] and np.isnan(res["x"][0]).all() and np.isfinite(res["theta2"][0])
+
+
+@settings(max_examples=30, deadline=None)
+@given(machines(), st.integers(1, 9))
+def test_chunked_simulation_equals_unsplit(m, chunk):
+    """A run evaluated in chunks of any size gives bit-identical results."""
+    c = rh.scenario.scenario_from_file_data({
+        "name": "c", "duration": 1.0, "dt": 0.1,
+        "actuators": {"theta1": {"profile": "constant-rate", "rate": 0.1},
+                      "l_Y": {"profile": "hold", "value": float(l_Y_at(m, 0.3))},
+                      "l_S": {"profile": "constant-rate", "start": 100.0, "rate": 10.0},
+                      "theta3": {"profile": "constant-rate", "rate": 2.0}}}, "test")
+    whole = rh.simulate(m, c)
+    parts = rh.simulate(m, c, chunk_states=chunk)
+    np.testing.assert_array_equal(whole.result.picks.acceleration, parts.result.picks.acceleration)
+    np.testing.assert_array_equal(whole.result["theta4"], parts.result["theta4"])
+
+
+def test_simulation_error_names_the_time():
+    s = rh.load_scenario("paper-2016")
+    tight = dataclasses.replace(PAPER, limits=Limits(l_Y=(2000.0, 2200.0)))
+    with pytest.raises(rh.LimitError) as info:
+        rh.simulate(tight, s)
+    assert "at t = " in str(info.value) and info.value.index > 0
