@@ -47,6 +47,11 @@ def l_Y_at(machine: Machine, x) -> np.ndarray:
     return np.sqrt(c.K0 + c.A * np.asarray(x, dtype=float))
 
 
+def nonzero(limit: float):
+    """A float of magnitude limit/20 .. limit, either sign: every rate of a drawn state moves."""
+    return st.tuples(st.sampled_from([-1.0, 1.0]), _f(limit / 20, limit)).map(lambda sm: sm[0] * sm[1])
+
+
 @st.composite
 def states(draw, machine: Machine, x_max: float = 0.95) -> dict[str, float]:
     """One state, slew as theta1, with non-zero rates and accelerations of every actuator.
@@ -54,9 +59,9 @@ def states(draw, machine: Machine, x_max: float = 0.95) -> dict[str, float]:
     The lift stays where K3 / A is within +-x_max (away from the singular ends).
     """
     return {
-        "theta1": draw(_f(-np.pi, np.pi)), "omega1": draw(_f(-0.1, 0.1)), "alpha1": draw(_f(-0.05, 0.05)),
+        "theta1": draw(_f(-np.pi, np.pi)), "omega1": draw(nonzero(0.1)), "alpha1": draw(nonzero(0.05)),
         "l_Y": float(l_Y_at(machine, draw(_f(-x_max, x_max)))),
-        "l_Y_dot": draw(_f(-30, 30)), "l_Y_ddot": draw(_f(-10, 10)),
-        "l_S": draw(_f(0, 1000)), "l_S_dot": draw(_f(-30, 30)), "l_S_ddot": draw(_f(-10, 10)),
-        "theta3": draw(_f(-np.pi, np.pi)), "omega3": draw(_f(-3, 3)), "alpha3": draw(_f(-1, 1)),
+        "l_Y_dot": draw(nonzero(30)), "l_Y_ddot": draw(nonzero(10)),
+        "l_S": draw(_f(0, 1000)), "l_S_dot": draw(nonzero(30)), "l_S_ddot": draw(nonzero(10)),
+        "theta3": draw(_f(-np.pi, np.pi)), "omega3": draw(nonzero(3)), "alpha3": draw(nonzero(1)),
     }

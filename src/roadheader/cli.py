@@ -107,7 +107,10 @@ def fk_cmd(machine_spec: str, states_path: Path, out_path: Path, keep_going: boo
         _warn(f"{states_path}: {int(res.bad.sum())} of {res.n_states} rows had errors; their dependent columns "
               f"are NaN (first: row {first.index + 1}: {first})")
     columns = [[row[k] for row in table.cells] for k in range(len(table.header))]
-    header, out_columns = result_columns(table.header, columns, res)
+    try:
+        header, out_columns = result_columns(table.header, columns, res)
+    except InputError as exc:
+        raise InputError(f"{states_path}: line 1: {exc}") from None
     with staged_file(out_path) as tmp:
         write_csv(tmp, header, out_columns)
 

@@ -1,0 +1,266 @@
+"""The command line end to end: simulate, fk, machine show, and every bad input (one line, status 2, no output)."""
+
+import csv
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import roadheader as rh
+from roadheader.cli import main
+from roadheader.kinematics import OUTPUT_NAMES
+
+
+def run(capsys, *argv):
+    with pytest.raises(SystemExit) as info:
+        main(list(argv))
+    out, err = capsys.readouterr()
+    return info.value.code, out, err
+
+
+def read(path):
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    return rows[0], rows[1:]
+
+
+def assert_clean_error(code, err, *parts):
+    assert code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: "), err
+    assert "Traceback" not in err
+    for p in parts:
+        assert p in lines[0], (p, lines[0])
+
+
+# ---------------------------------------------------------------- simulate
+
+def test_simulate_paper(capsys, tmp_path):
+    out_dir = tmp_path / "out"
+    code, out, err = run(capsys, "simulate", "--out", str(out_dir))
+    assert code == 0, err
+    assert sorted(p.name for p in out_dir.iterdir()) == [
+        "fig4_boom_cylinder.png", "fig5_pick_position_velocity.png", "fig6_pick_acceleration.png",
+        "fig7_pick_path.png", "results.csv"]
+    header, rows = read(out_dir / "results.csv")
+    assert header == ["t", "H", "H_dot", "H_ddot", "l_Y", "l_Y_dot", "l_Y_ddot", "l_S", "l_S_dot", "l_S_ddot",
+                      "theta3", "omega3", "alpha3", "pick", *OUTPUT_NAMES]
+    assert len(rows) == 4001
+    first = dict(zip(header, rows[0]))
+    assert first["pick"] == "paper"
+    np.testing.assert_allclose([float(first[k]) for k in "xyz"], [4399.457, 2066.147, 515.0], atol=5e-4)
+    assert np.degrees(float(first["theta2"])) == pytest.approx(21.803, abs=5e-4)
+    last = dict(zip(header, rows[-1]))
+    assert float(last["t"]) == 40.0 and float(last["l_Y"]) == 2246.0
+    assert "theta2: 21.8033 .. 41.9781 deg" in out and "pick speed" in out and "note:" in out
+    for p in out_dir.glob("*.png"):
+        assert p.stat().st_size > 10_000
+
+
+def test_simulate_csv_equals_the_api(capsys, tmp_path):
+    run(capsys, "simulate", "--out", str(tmp_path), "--no-figures", "--solver", "newton")
+    header, rows = read(tmp_path / "results.csv")
+    sim = rh.simulate(rh.load_machine("paper-2016"), rh.load_scenario("paper-2016"))
+    col = {k: np.array([float(r[i]) for r in rows]) for i, k in enumerate(header) if k != "pick"}
+    np.testing.assert_array_equal(col["t"], sim.t)
+    np.testing.assert_allclose(col["az"], sim.result["az"][:, 0], rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(col["theta2"], sim.result["theta2"], rtol=0, atol=1e-12)
+
+
+def test_simulate_failure_writes_nothing(capsys, tmp_path):
+    machine = tmp_path / "m.toml"
+    machine.write_text(MACHINE + "[limits]\nl_Y = [2000.0, 2200.0]\n")
+    out_dir = tmp_path / "out"
+    code, _, err = run(capsys, "simulate", "--machine", str(machine), "--out", str(out_dir))
+    assert_clean_error(code, err, "at t = ", "limits.l_Y")
+    assert not out_dir.exists()
+    assert list(tmp_path.iterdir()) == [machine]
+
+
+def test_simulate_bad_scenario(capsys, tmp_path):
+    s = tmp_path / "s.toml"
+    s.write_text('name = "s"\nduration = 1.0\ndt = 0.1\n[actuators.H]\nprofile = "trapezoid"\nstart = 0.0\n'
+                 'accel = 1.0\nend = 5.0\nt_accel = 1.0\nt_cruise = 0.0\nt_decel = 1.0\n'
+                 '[actuators.l_Y]\nprofile = "hold"\nvalue = 2100.0\n[actuators.l_S]\nprofile = "hold"\nvalue = 1.0\n')
+    code, _, err = run(capsys, "simulate", "--scenario", str(s), "--out", str(tmp_path / "o"))
+    assert_clean_error(code, err, str(s), "actuators.H", "implies end = 1")
+    assert not (tmp_path / "o").exists()
+
+
+def test_python_dash_m(tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "roadheader", "machine", "show"], capture_output=True, text=True)
+    assert proc.returncode == 0 and "reachable l_Y" in proc.stdout
+    proc = subprocess.run([sys.executable, "-m", "roadheader", "fk", "--machine", "nope", "--states", "x.csv",
+                           "--out", str(tmp_path / "o.csv")], capture_output=True, text=True)
+    assert proc.returncode == 2 and proc.stderr.startswith("error: nope: no such file or preset")
+
+
+# ---------------------------------------------------------------- fk
+
+MACHINE = """
+name = "two-picks"
+[geometry]
+l_Z = 1270.0
+l_J = 696.0
+r2 = [1360.0, 165.0, 0.0]
+r3 = [20.0, -510.0, 0.0]
+r4 = [-618.0, -461.0, 0.0]
+pinion_radius = 1500.0
+[[picks]]
+name = "a"
+r1 = [79.0, 591.0, 515.0]
+[[picks]]
+r1 = [0.0, 600.0, -515.0]
+"""
+
+
+@pytest.fixture
+def machine_file(tmp_path):
+    path = tmp_path / "m.toml"
+    path.write_text(MACHINE)
+    return path
+
+
+def write_states(tmp_path, text, name="in.csv"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def test_fk_columns_order_and_precision(capsys, tmp_path, machine_file):
+    states = write_states(tmp_path, "note,l_S,H,l_Y,l_Y_dot,t,omega3\nfirst,1538,0,2096,1.5,0.0,2.1\nsecond,1600,300,2200,0,1.0,2.1\n")
+    out = tmp_path / "out.csv"
+    code, _, err = run(capsys, "fk", "--machine", str(machine_file), "--states", str(states), "--out", str(out))
+    assert code == 0 and err == ""
+    header, rows = read(out)
+    assert header == ["note", "l_S", "H", "l_Y", "l_Y_dot", "t", "omega3", "pick", *OUTPUT_NAMES]
+    assert [(r[0], r[7]) for r in rows] == [("first", "a"), ("first", "2"), ("second", "a"), ("second", "2")]
+    assert rows[0][:7] == ["first", "1538", "0", "2096", "1.5", "0.0", "2.1"]  # inputs verbatim
+    res = rh.forward(rh.load_machine(machine_file), {"l_S": [1538.0, 1600.0], "H": [0.0, 300.0],
+                                                      "l_Y": [2096.0, 2200.0], "l_Y_dot": [1.5, 0.0], "omega3": 2.1})
+    by_name = {k: [r[i] for r in rows] for i, k in enumerate(header)}
+    assert by_name["vx"][3] == repr(float(res["vx"][1, 1]))  # full precision, not rounded
+    assert by_name["theta2"][0] == by_name["theta2"][1] == repr(float(res["theta2"][0]))
+
+
+def test_fk_theta1_input_is_not_repeated(capsys, tmp_path):
+    states = write_states(tmp_path, "theta1,l_Y,l_S\n0.1,2100,1538\n")
+    out = tmp_path / "o.csv"
+    assert run(capsys, "fk", "--machine", "paper-2016", "--states", str(states), "--out", str(out))[0] == 0
+    header, rows = read(out)
+    assert header.count("theta1") == 1 and header[:4] == ["theta1", "l_Y", "l_S", "pick"]
+    assert "omega1" in header and rows[0][0] == "0.1"
+
+
+def test_fk_warns_about_near_miss_column_names(capsys, tmp_path):
+    states = write_states(tmp_path, "H,l_Y,l_S,l_y_dot\n0,2100,1538,5\n")
+    code, _, err = run(capsys, "fk", "--machine", "paper-2016", "--states", str(states), "--out", str(tmp_path / "o.csv"))
+    assert code == 0 and "warning:" in err and "'l_Y_dot'" in err
+
+
+def test_fk_keep_going(capsys, tmp_path):
+    lo, hi = rh.reachable_interval(rh.load_machine("paper-2016").geometry)
+    states = write_states(tmp_path, f"H,l_Y,l_S,l_S_dot\n0,2100,1538,1\n0,{hi + 10},1538,1\n0,2100,,1\n0,2100,1538,nan\n")
+    out = tmp_path / "o.csv"
+    code, _, err = run(capsys, "fk", "--machine", "paper-2016", "--states", str(states), "--out", str(out), "--keep-going")
+    assert code == 0
+    assert "warning:" in err and "3 of 4 rows had errors" in err and "row 2" in err
+    header, rows = read(out)
+    col = {k: [r[i] for r in rows] for i, k in enumerate(header)}
+    assert len(rows) == 4
+    assert col["x"][0] != "nan" and col["theta2"][1] == "nan" and col["x"][1] == "nan"
+    assert col["theta2"][2] != "nan" and col["x"][2] == "nan"
+    assert col["x"][3] != "nan" and col["vx"][3] == "nan" and col["ax"][3] == "nan"
+    assert col["theta1"][1] == "0.0"
+
+
+def fk_error(capsys, tmp_path, states_text, *extra, machine="paper-2016"):
+    states = write_states(tmp_path, states_text) if states_text is not None else tmp_path / "missing.csv"
+    out = tmp_path / "out.csv"
+    code, stdout, err = run(capsys, "fk", "--machine", str(machine), "--states", str(states), "--out", str(out), *extra)
+    assert not out.exists()
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary left behind
+    return code, err, states
+
+
+HI = rh.reachable_interval(rh.load_machine("paper-2016").geometry)[1]
+FK_BAD = [
+    (None, ["missing.csv", "no such file"]),
+    ("", ["empty file"]),
+    ("H,l_Y,l_S\n", ["no data rows"]),
+    ("H,l_Y\n0,2100\n", ["missing required", "l_S"]),
+    ("H,theta1,l_Y,l_S\n0,0,2100,1538\n", ["not both"]),
+    ("H,l_Y,l_S\n0,2100,1538\n0,abc,1538\n", ["row 2 (line 3), column l_Y", "'abc' is not a number"]),
+    ("H,l_Y,l_S\n0,2100,1538\n0,2100\n", ["row 2 (line 3) has 2 cells"]),
+    ("H,l_Y,l_S\n0,2100,1538\n0,,1538\n", ["row 2 (line 3)", "l_Y is empty, NaN or infinite"]),
+    ("H,l_Y,l_S\n0,nan,1538\n", ["row 1 (line 2)", "l_Y is empty"]),
+    (f"H,l_Y,l_S\n0,2100,1538\n0,{HI + 10},1538\n", ["row 2 (line 3)", "unreachable", "[1433.075256", "2453.859269", "mm"]),
+    (f"H,l_Y,l_S,l_Y_dot\n0,{HI},1538,1\n", ["row 1", "in line with the boom pivot"]),
+    ("H,l_Y,l_S,l_Y\n0,2100,1538,2100\n", ["duplicate column(s) l_Y"]),
+    ("H,l_Y,l_S,x\n0,2100,1538,5\n", ["input column 'x' has the name of a computed output column"]),
+]
+
+
+@pytest.mark.parametrize("text, parts", FK_BAD, ids=[p[-1] for _, p in FK_BAD])
+def test_fk_bad_input(capsys, tmp_path, text, parts):
+    code, err, states = fk_error(capsys, tmp_path, text)
+    assert_clean_error(code, err, str(states) if text is not None else "missing.csv", *parts)
+
+
+def test_fk_row_errors_are_file_errors_only_without_keep_going(capsys, tmp_path):
+    code, err, _ = fk_error(capsys, tmp_path, "H,l_Y,l_S\n0,abc,1538\n", "--keep-going")
+    assert_clean_error(code, err, "is not a number")  # unparsable text is a file-level error
+
+
+def test_fk_limits(capsys, tmp_path, machine_file):
+    machine_file.write_text(MACHINE + "[limits]\nl_S = [1500.0, 2000.0]\n")
+    code, err, _ = fk_error(capsys, tmp_path, "H,l_Y,l_S\n0,2100,1538\n0,2100,2500\n", machine=machine_file)
+    assert_clean_error(code, err, "row 2 (line 3)", "l_S = 2500 mm is outside", "[1500, 2000] mm")
+
+
+def test_fk_bad_machine_and_output_dir(capsys, tmp_path, machine_file):
+    machine_file.write_text(MACHINE.replace("l_Z = 1270.0", "l_Z = -1270.0"))
+    code, err, _ = fk_error(capsys, tmp_path, "H,l_Y,l_S\n0,2100,1538\n", machine=machine_file)
+    assert_clean_error(code, err, str(machine_file), "geometry.l_Z", "greater than 0")
+    states = write_states(tmp_path, "H,l_Y,l_S\n0,2100,1538\n")
+    code, _, err = run(capsys, "fk", "--machine", "paper-2016", "--states", str(states),
+                       "--out", str(tmp_path / "no" / "such" / "o.csv"))
+    assert_clean_error(code, err, "does not exist")
+
+
+def test_fk_failure_keeps_an_existing_output(capsys, tmp_path):
+    out = tmp_path / "out.csv"
+    out.write_text("precious\n")
+    states = write_states(tmp_path, "H,l_Y,l_S\n0,99999,1538\n")
+    code, _, err = run(capsys, "fk", "--machine", "paper-2016", "--states", str(states), "--out", str(out))
+    assert code == 2 and out.read_text() == "precious\n"
+
+
+# ---------------------------------------------------------------- machine show, usage
+
+def test_machine_show(capsys, machine_file):
+    code, out, _ = run(capsys, "machine", "show")
+    assert code == 0
+    for part in ("reachable l_Y: [1433.075256, 2453.859269] mm", "theta2 over it", "branch", "rho = 1500",
+                 "minus signs", "pinion radius"):
+        assert part in out
+    code, out, _ = run(capsys, "machine", "show", str(machine_file))
+    assert code == 0 and "two-picks" in out and "  2: r1 = [0, 600, -515]" in out
+
+
+def test_usage_errors_are_one_line(capsys):
+    code, _, err = run(capsys, "fk", "--machine", "paper-2016")
+    assert_clean_error(code, err, "Missing option '--states'")
+    code, _, err = run(capsys, "simulate", "--solver", "fsolve")
+    assert_clean_error(code, err, "'fsolve' is not one of")
+    code, _, err = run(capsys, "frobnicate")
+    assert_clean_error(code, err, "No such command")
+
+
+def test_help_and_version(capsys):
+    code, out, _ = run(capsys, "--help")
+    assert code == 0 and "simulate" in out and "fk" in out
+    code, out, _ = run(capsys, "--version")
+    assert code == 0 and rh.__version__ in out
