@@ -11,6 +11,7 @@ import pytest
 import roadheader as rh
 from roadheader.cli import main
 from roadheader.kinematics import OUTPUT_NAMES
+from samples import MACHINE
 
 
 def run(capsys, *argv):
@@ -98,23 +99,6 @@ def test_python_dash_m(tmp_path):
 
 
 # ---------------------------------------------------------------- fk
-
-MACHINE = """
-name = "two-picks"
-[geometry]
-l_Z = 1270.0
-l_J = 696.0
-r2 = [1360.0, 165.0, 0.0]
-r3 = [20.0, -510.0, 0.0]
-r4 = [-618.0, -461.0, 0.0]
-pinion_radius = 1500.0
-[[picks]]
-name = "a"
-r1 = [79.0, 591.0, 515.0]
-[[picks]]
-r1 = [0.0, 600.0, -515.0]
-"""
-
 
 @pytest.fixture
 def machine_file(tmp_path):

@@ -5,24 +5,9 @@ import pytest
 
 import roadheader as rh
 from roadheader.machine import describe_machine
+from samples import MACHINE
 
-VALID = """
-name = "test"
-[geometry]
-l_Z = 1270.0
-l_J = 696.0
-r2 = [1360.0, 165.0, 0.0]
-r3 = [20.0, -510.0, 0.0]
-r4 = [-618.0, -461.0, 0.0]
-pinion_radius = 1500.0
-[[picks]]
-r1 = [79.0, 591.0, 515.0]
-[[picks]]
-name = "second"
-r1 = [0.0, 600.0, -515.0]
-[limits]
-l_Y = [1900.0, 2400.0]
-"""
+VALID = MACHINE + "[limits]\nl_Y = [1900.0, 2400.0]\n"
 
 
 def write(tmp_path, text, name="m.toml"):
@@ -43,7 +28,7 @@ def test_preset_matches_model_md():
 
 def test_valid_file_names_unnamed_picks_by_position(tmp_path):
     m = rh.load_machine(write(tmp_path, VALID))
-    assert m.pick_names == ("1", "second")
+    assert m.pick_names == ("a", "2")
     assert m.r1.shape == (2, 3)
     assert m.limits.l_Y == (1900.0, 2400.0) and m.limits.l_S is None
     assert any("theta2_guess" in a for a in m.assumptions)
@@ -53,34 +38,34 @@ def test_valid_file_names_unnamed_picks_by_position(tmp_path):
 
 def test_describe_machine(tmp_path):
     text = describe_machine(rh.load_machine(write(tmp_path, VALID)))
-    for part in ("reachable l_Y: [1433.075256, 2453.859269] mm", "branch", "l_Y = [1900, 2400] mm", "second"):
+    for part in ("reachable l_Y: [1433.075256, 2453.859269] mm", "branch", "l_Y = [1900, 2400] mm", "  2: r1"):
         assert part in text
 
 
 BAD = [
-    ("nonexistent", None, "no such file or preset"),
-    ("name = ", None, "not valid TOML"),
-    (VALID.replace("l_J = 696.0", "l_J = 696.0\nl_K = 1.0"), None, "geometry.l_K: unknown key; valid keys here: l_Z, l_J"),
-    (VALID.replace('name = "test"\n', ""), None, "name: missing required key"),
-    (VALID.replace("l_Z = 1270.0\n", ""), None, "geometry.l_Z: missing required key; expected: O1 -> O2"),
-    (VALID.replace("r2 = [1360.0, 165.0, 0.0]", "r2 = [1360.0, 165.0]"), None, "geometry.r2: List should have at least 3"),
-    (VALID.replace("l_J = 696.0", 'l_J = "696"'), None, "geometry.l_J: Input should be a valid number"),
-    (VALID.replace("l_J = 696.0", "l_J = nan"), None, "geometry.l_J: Input should be a finite number"),
-    (VALID.replace("l_J = 696.0", "l_J = -1.0"), None, "geometry.l_J: Input should be greater than 0"),
-    (VALID.replace("pinion_radius = 1500.0", "pinion_radius = 0.0"), None, "geometry.pinion_radius: Input should be greater than 0"),
-    (VALID.replace("r4 = [-618.0, -461.0, 0.0]", "r4 = [-618.0, -461.0, 5.0]"), None, "r3[2] must equal r4[2]"),
-    (VALID.replace("l_Y = [1900.0, 2400.0]", "l_Y = [2400.0, 1900.0]"), None, "min < max"),
-    (VALID.replace("l_Y = [1900.0, 2400.0]", "H = [0.0, 1.0]\ntheta1 = [0.0, 1.0]"), None, "not both"),
-    (VALID.replace('name = "second"', 'name = "1"'), None, "duplicate pick name '1'"),
-    (VALID.split("[[picks]]")[0], None, "picks: missing required key"),
-    (VALID.replace("r3 = [20.0, -510.0, 0.0]", "r3 = [0.0, 0.0, 0.0]"), None, "lie on the boom pivot axis"),
-    (VALID.replace("pinion_radius = 1500.0", "pinion_radius = 1500.0\ntheta2_guess = 1.7710883661826826"), None,
+    ("nonexistent", "no such file or preset"),
+    ("name = ", "not valid TOML"),
+    (VALID.replace("l_J = 696.0", "l_J = 696.0\nl_K = 1.0"), "geometry.l_K: unknown key; valid keys here: l_Z, l_J"),
+    (VALID.replace('name = "two-picks"\n', ""), "name: missing required key"),
+    (VALID.replace("l_Z = 1270.0\n", ""), "geometry.l_Z: missing required key; expected: O1 -> O2"),
+    (VALID.replace("r2 = [1360.0, 165.0, 0.0]", "r2 = [1360.0, 165.0]"), "geometry.r2: List should have at least 3"),
+    (VALID.replace("l_J = 696.0", 'l_J = "696"'), "geometry.l_J: Input should be a valid number"),
+    (VALID.replace("l_J = 696.0", "l_J = nan"), "geometry.l_J: Input should be a finite number"),
+    (VALID.replace("l_J = 696.0", "l_J = -1.0"), "geometry.l_J: Input should be greater than 0"),
+    (VALID.replace("pinion_radius = 1500.0", "pinion_radius = 0.0"), "geometry.pinion_radius: Input should be greater than 0"),
+    (VALID.replace("r4 = [-618.0, -461.0, 0.0]", "r4 = [-618.0, -461.0, 5.0]"), "r3[2] must equal r4[2]"),
+    (VALID.replace("l_Y = [1900.0, 2400.0]", "l_Y = [2400.0, 1900.0]"), "min < max"),
+    (VALID.replace("l_Y = [1900.0, 2400.0]", "H = [0.0, 1.0]\ntheta1 = [0.0, 1.0]"), "not both"),
+    (VALID.replace('name = "a"', 'name = "2"'), "duplicate pick name '2'"),
+    (VALID.split("[[picks]]")[0], "picks: missing required key"),
+    (VALID.replace("r3 = [20.0, -510.0, 0.0]", "r3 = [0.0, 0.0, 0.0]"), "lie on the boom pivot axis"),
+    (VALID.replace("pinion_radius = 1500.0", "pinion_radius = 1500.0\ntheta2_guess = 1.7710883661826826"),
      "assembly modes"),
 ]
 
 
-@pytest.mark.parametrize("text, _, message", BAD, ids=[m for _, _, m in BAD])
-def test_bad_machine_files(tmp_path, text, _, message):
+@pytest.mark.parametrize("text, message", BAD, ids=[m for _, m in BAD])
+def test_bad_machine_files(tmp_path, text, message):
     spec = "nonexistent" if text == "nonexistent" else write(tmp_path, text)
     with pytest.raises(rh.InputError) as info:
         rh.load_machine(spec)
