@@ -10,6 +10,7 @@ from hypothesis import strategies as st
 import roadheader as rh
 from roadheader.loop import loop_constants
 from roadheader.machine import Limits
+from roadheader.simulation import iter_chunks
 from roadheader.rotations import Ry, Rz, apply
 from strategies import l_Y_at, machines, states
 
@@ -77,7 +78,7 @@ def test_theta1_is_reported_in_minus_pi_pi():
     ({"l_Y": [1.0], "l_S": [1.0]}, "missing required"),
     ({"l_Y": [1.0], "l_S": [1.0], "H": [0.0], "theta1": [0.0]}, "not both"),
     ({"l_Y": [1.0], "l_S": [1.0], "H": [0.0], "omega1": [0.0]}, "not both"),
-    ({"l_Y": [1.0, 2.0], "l_S": [1.0], "H": [0.0, 0.0]}, "different lengths"),
+    ({"l_Y": [1.0, 2.0], "l_S": [1.0, 2.0, 3.0], "H": 0.0}, "different lengths"),
     ({"l_Y": [1.0], "l_S": [1.0], "H": [0.0], "ly": [0.0]}, "unknown state name"),
     ({"l_Y": [[1.0]], "l_S": [1.0], "H": [0.0]}, "1-D"),
 ])
@@ -133,9 +134,11 @@ def test_chunked_simulation_equals_unsplit(m, chunk):
                       "l_S": {"profile": "constant-rate", "start": 100.0, "rate": 10.0},
                       "theta3": {"profile": "constant-rate", "rate": 2.0}}}, "test")
     whole = rh.simulate(m, c)
-    parts = rh.simulate(m, c, chunk_states=chunk)
-    np.testing.assert_array_equal(whole.result.picks.acceleration, parts.result.picks.acceleration)
-    np.testing.assert_array_equal(whole.result["theta4"], parts.result["theta4"])
+    parts = list(iter_chunks(m, c, chunk_states=chunk))
+    assert [p.t.size for p in parts[:-1]] == [chunk] * (len(parts) - 1)
+    np.testing.assert_array_equal(np.concatenate([p.t for p in parts]), whole.t)
+    for get in (lambda r: r.picks.acceleration, lambda r: r["theta4"], lambda r: r["vz"]):
+        np.testing.assert_array_equal(np.concatenate([get(p.result) for p in parts]), get(whole.result))
 
 
 def test_simulation_error_names_the_time():

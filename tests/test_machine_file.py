@@ -57,7 +57,7 @@ BAD = [
     (VALID.replace("l_Y = [1900.0, 2400.0]", "l_Y = [2400.0, 1900.0]"), "min < max"),
     (VALID.replace("l_Y = [1900.0, 2400.0]", "H = [0.0, 1.0]\ntheta1 = [0.0, 1.0]"), "not both"),
     (VALID.replace('name = "a"', 'name = "2"'), "duplicate pick name '2'"),
-    (VALID.split("[[picks]]")[0], "picks: missing required key"),
+    (VALID.split("[[picks]]")[0], "no picks: give [[picks]] tables"),
     (VALID.replace("r3 = [20.0, -510.0, 0.0]", "r3 = [0.0, 0.0, 0.0]"), "lie on the boom pivot axis"),
     (VALID.replace("pinion_radius = 1500.0", "pinion_radius = 1500.0\ntheta2_guess = 1.7710883661826826"),
      "assembly modes"),

@@ -22,14 +22,15 @@ rho: ``theta1 = H / rho`` (and likewise for the rates).
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
 
+from . import kernel
 from .errors import InputError, LimitError, NonFiniteError, flag_rows
-from .loop import LoopState, Solver, solve_loop
-from .machine import Machine
+from .loop import LoopState, Solver, b1_ratio, singular_error, solve_loop, unreachable_error
+from .machine import Limits, Machine
 from .picks import PickMotion, pick_motion
 from .rotations import as_float, wrap_angle
 
@@ -57,31 +58,32 @@ UNITS = {
 Errors = Literal["raise", "nan"]
 
 
+#: Row order of :attr:`States.values` (and of the compiled kernel's state array).
+STATE_ORDER = SLEW_ANGLE + LIFT + SLEEVE + HEAD
+_ROW = {name: i for i, name in enumerate(STATE_ORDER)}
+_NAME_SET = frozenset(STATE_NAMES)
+
+
 @dataclass(frozen=True)
 class States:
-    """Actuator states of n time instants, each field ``(n_states,)`` in the units of the module table.
+    """Actuator states of n time instants: ``values`` ``(12, n_states)``, rows in :data:`STATE_ORDER`.
 
-    The slew is held as theta1 (rad); ``slew_input`` says whether it was given as
-    ``"theta1"`` or as rack displacement ``"H"`` (then theta1 = H / rho).
+    Each state is also an attribute (``states.l_Y`` is row 3, ``(n_states,)``), in
+    the units of the module table.  The slew is held as theta1 (rad);
+    ``slew_input`` says whether it was given as ``"theta1"`` or as rack
+    displacement ``"H"`` (then theta1 = H / rho).
     """
 
-    theta1: np.ndarray
-    omega1: np.ndarray
-    alpha1: np.ndarray
-    l_Y: np.ndarray
-    l_Y_dot: np.ndarray
-    l_Y_ddot: np.ndarray
-    l_S: np.ndarray
-    l_S_dot: np.ndarray
-    l_S_ddot: np.ndarray
-    theta3: np.ndarray
-    omega3: np.ndarray
-    alpha3: np.ndarray
+    values: np.ndarray
     slew_input: str = "theta1"
 
     @property
     def n_states(self) -> int:
-        return self.l_Y.shape[0]
+        return self.values.shape[1]
+
+
+for _name, _i in _ROW.items():
+    setattr(States, _name, property(lambda self, i=_i: self.values[i], doc=f"row {_i}: {_name}"))
 
 
 def make_states(machine: Machine, columns: Mapping[str, object]) -> States:
@@ -90,31 +92,43 @@ def make_states(machine: Machine, columns: Mapping[str, object]) -> States:
     Raises :class:`InputError` for unknown names, missing required ones, both slew
     forms at once, or arrays of different lengths.
     """
-    unknown = sorted(set(columns) - set(STATE_NAMES))
-    if unknown:
+    keys = columns.keys()
+    if not keys <= _NAME_SET:
+        unknown = sorted(set(keys) - _NAME_SET)
         raise InputError(f"unknown state name(s) {', '.join(unknown)}; valid: {', '.join(STATE_NAMES)}")
-    angle, rack = [k for k in SLEW_ANGLE if k in columns], [k for k in SLEW_RACK if k in columns]
-    if angle and rack:
-        raise InputError(f"slew given both as {', '.join(angle)} and as {', '.join(rack)}; "
+    rack = not keys.isdisjoint(SLEW_RACK)
+    if rack and not keys.isdisjoint(SLEW_ANGLE):
+        angle, racks = [k for k in SLEW_ANGLE if k in keys], [k for k in SLEW_RACK if k in keys]
+        raise InputError(f"slew given both as {', '.join(angle)} and as {', '.join(racks)}; "
                          "give the slew as theta1 (rad) or as H (mm), not both")
-    slew, first = (SLEW_RACK, "H") if rack else (SLEW_ANGLE, "theta1")
-    missing = [k for k in ("l_Y", "l_S", first) if k not in columns]
-    if missing:
+    slew = SLEW_RACK if rack else SLEW_ANGLE
+    if "l_Y" not in keys or "l_S" not in keys or slew[0] not in keys:
+        missing = [k for k in ("l_Y", "l_S", slew[0]) if k not in keys]
         raise InputError(f"missing required state(s)/column(s) {', '.join(missing)}: need l_Y, l_S and theta1 or H")
-    arrays = {k: as_float(v) for k, v in columns.items()}
-    for k, a in arrays.items():
+    names = slew + LIFT + SLEEVE + HEAD
+    given, n, dtype = [], 1, np.float64
+    for row, k in enumerate(names):
+        v = columns.get(k)
+        if v is None:
+            continue
+        # Float arrays keep their dtype (np.longdouble for the finite-difference checks).
+        a = v if type(v) is np.ndarray and v.dtype.kind == "f" else np.asarray(v, dtype=np.float64)
         if a.ndim > 1:
             raise InputError(f"state {k} has shape {a.shape}; give a 1-D array (n_states,) or a scalar")
-    lengths = {a.shape[0] for a in arrays.values() if a.ndim == 1}
-    if len(lengths) > 1:
-        raise InputError(f"state arrays have different lengths {sorted(lengths)}; all must be (n_states,)")
-    n = lengths.pop() if lengths else 1
-    get = {k: np.broadcast_to(arrays.get(k, 0.0), (n,)) for k in STATE_NAMES}
-    rho = machine.geometry.pinion_radius if slew is SLEW_RACK else 1.0
-    return States(
-        theta1=get[slew[0]] / rho, omega1=get[slew[1]] / rho, alpha1=get[slew[2]] / rho,
-        **{k: get[k] for k in LIFT + SLEEVE + HEAD}, slew_input=first,
-    )
+        if a.ndim == 1 and a.shape[0] != n:
+            if n != 1 and a.shape[0] != 1:
+                lengths = sorted({np.shape(columns[x])[0] for x in names if np.ndim(columns.get(x, 0.0)) == 1})
+                raise InputError(f"state arrays have different lengths {lengths}; all must be (n_states,)")
+            n = max(n, a.shape[0])
+        if a.dtype != dtype:
+            dtype = np.result_type(dtype, a.dtype)
+        given.append((row, a))
+    values = np.zeros((len(STATE_ORDER), n), dtype=dtype)
+    for row, a in given:
+        values[row] = a
+    if rack:
+        values[:3] /= machine.geometry.pinion_radius
+    return States(values, slew_input=slew[0])
 
 
 @dataclass(frozen=True)
@@ -159,29 +173,39 @@ class ForwardResult:
 
 
 def _check_states(machine: Machine, s: States, issues: list) -> States:
-    """Flag non-finite values and strokes outside ``[limits]``; in NaN mode blank the offending values."""
-    values = {k: getattr(s, k) for k in ("theta1", "omega1", "alpha1") + LIFT + SLEEVE + HEAD}
-    names = dict(zip(SLEW_ANGLE, SLEW_RACK)) if s.slew_input == "H" else {}
-    for k, a in values.items():
-        shown = names.get(k, k)
-        flag_rows(~np.isfinite(a), lambda i, k=shown: NonFiniteError(
+    """Flag non-finite values and strokes outside ``[limits]``; the offending values become NaN."""
+    values = s.values
+    finite = np.isfinite(values)
+    lim = machine.limits
+    if finite.all() and lim == _NO_LIMITS:
+        return s
+    shown_names = SLEW_RACK + STATE_ORDER[3:] if s.slew_input == "H" else STATE_ORDER
+    blanked = None
+    for row in np.flatnonzero(~finite.all(axis=1)):
+        flag_rows(~finite[row], lambda i, k=shown_names[row]: NonFiniteError(
             f"{k} is empty, NaN or infinite; give a finite number", index=i, key=k), issues)
-
-    lim, rho = machine.limits, machine.geometry.pinion_radius
-    # (state, limit key, interval, factor from the state to the limit's quantity, unit); H = rho theta1.
-    checks = [("l_Y", "l_Y", lim.l_Y, 1.0, "mm"), ("l_S", "l_S", lim.l_S, 1.0, "mm"),
-              ("theta1", "H", lim.H, rho, "mm"), ("theta1", "theta1", lim.theta1, 1.0, "rad")]
-    for k, key, interval, factor, unit in checks:
+        blanked = values.copy() if blanked is None else blanked
+        blanked[row, ~finite[row]] = np.nan  # an infinity propagates as NaN, like a missing value
+    rho = machine.geometry.pinion_radius
+    # (state row, limit key, interval, factor from the state to the limit's quantity, unit); H = rho theta1.
+    checks = [(3, "l_Y", lim.l_Y, 1.0, "mm"), (6, "l_S", lim.l_S, 1.0, "mm"),
+              (0, "H", lim.H, rho, "mm"), (0, "theta1", lim.theta1, 1.0, "rad")]
+    for row, key, interval, factor, unit in checks:
         if interval is None:
             continue
-        shown = values[k] * factor
+        shown = values[row] * factor
         outside = (shown < interval[0]) | (shown > interval[1])
         flag_rows(outside, lambda i, key=key, shown=shown, interval=interval, unit=unit: LimitError(
             f"{key} = {shown[i]:.10g} {unit} is outside the machine's limits.{key} = "
             f"[{interval[0]:.10g}, {interval[1]:.10g}] {unit}", index=i, key=key), issues)
         if outside.any():
-            values[k] = np.where(outside, np.nan, values[k])
-    return States(**values, slew_input=s.slew_input)
+            blanked = values.copy() if blanked is None else blanked
+            blanked[row, outside] = np.nan
+    return s if blanked is None else States(blanked, s.slew_input)
+
+
+_NO_LIMITS = Limits()
+BACKENDS = ("compiled", "numpy")
 
 
 def forward(
@@ -190,6 +214,9 @@ def forward(
     *,
     solver: Solver = "closed-form",
     errors: Errors = "raise",
+    backend: str = "compiled",
+    threads: int = 1,
+    out: PickMotion | None = None,
 ) -> ForwardResult:
     """Boom, cylinder and pick kinematics for every state and every pick of ``machine``.
 
@@ -200,44 +227,59 @@ def forward(
     ``SingularPoseError``, ``ConvergenceError``) with its ``index``; ``errors="nan"``
     gives NaN in the quantities of those rows that depend on the bad value and
     records them in ``result.bad`` / ``result.issues``.
+
+    ``backend``: ``"compiled"`` (the numba kernel of :mod:`~roadheader.kernel`,
+    float64) or ``"numpy"`` (the readable reference of :mod:`~roadheader.loop` and
+    :mod:`~roadheader.picks`, which also runs in ``np.longdouble``).  ``threads``:
+    threads for the compiled kernel.  ``out``: a :class:`~roadheader.picks.PickMotion`
+    of float64 ``(n_states, n_picks, 3)`` arrays to write the pick motion into
+    (compiled backend), so that chunked runs reuse their buffers.
     """
     if errors not in ("raise", "nan"):
         raise InputError(f"errors={errors!r}; valid: 'raise', 'nan'")
-    s = states if isinstance(states, States) else make_states(machine, states)
+    if backend not in BACKENDS:
+        raise InputError(f"backend={backend!r}; valid: {', '.join(BACKENDS)}")
+    s = states if type(states) is States else make_states(machine, states)
     # Problems are always collected, so that "raise" reports the earliest bad row of any kind.
     issues: list = []
     s = _check_states(machine, s, issues)
-    lp = solve_loop(machine.geometry, s.l_Y, s.l_Y_dot, s.l_Y_ddot, solver=solver, issues=issues)
-    pm = pick_motion(
-        machine.geometry, machine.r1,
-        theta1=s.theta1, omega1=s.omega1, alpha1=s.alpha1,
-        theta2=lp.theta2, omega2=lp.omega2, alpha2=lp.alpha2,
-        theta3=s.theta3, omega3=s.omega3, alpha3=s.alpha3,
-        l_S=s.l_S, l_S_dot=s.l_S_dot, l_S_ddot=s.l_S_ddot,
-    )
-    if issues and errors == "raise":
-        raise min((err for _, err in issues), key=lambda err: err.index)
-    bad = np.zeros(s.n_states, dtype=bool)
-    for mask, _ in issues:
-        bad |= mask
+    if backend == "numpy":
+        lp = solve_loop(machine.geometry, s.l_Y, s.l_Y_dot, s.l_Y_ddot, solver=solver, issues=issues)
+        pm = pick_motion(
+            machine.geometry, machine.r1,
+            theta1=s.theta1, omega1=s.omega1, alpha1=s.alpha1,
+            theta2=lp.theta2, omega2=lp.omega2, alpha2=lp.alpha2,
+            theta3=s.theta3, omega3=s.omega3, alpha3=s.alpha3,
+            l_S=s.l_S, l_S_dot=s.l_S_dot, l_S_ddot=s.l_S_ddot,
+        )
+    else:
+        lp, pm = _compiled(machine, s, solver, threads, out, issues)
+    if issues:
+        if errors == "raise":
+            raise min((err for _, err in issues), key=lambda err: err.index)
+        bad = np.logical_or.reduce([mask for mask, _ in issues])
+    else:
+        bad = np.zeros(s.n_states, dtype=bool)
     return ForwardResult(pick_names=machine.pick_names, states=s, loop=lp, picks=pm, bad=bad, issues=tuple(issues))
 
 
-def concatenate(parts: list[ForwardResult]) -> ForwardResult:
-    """Join results of consecutive state chunks of one machine along the state axis.
+def _compiled(machine: Machine, s: States, solver: Solver, threads: int, out: PickMotion | None,
+              issues: list) -> tuple[LoopState, PickMotion]:
+    g = machine.geometry
+    n, p = s.n_states, machine.n_picks
+    values = np.ascontiguousarray(s.values, dtype=np.float64)
+    theta2 = None
+    if solver != "closed-form":
+        theta2 = solve_loop(g, s.l_Y, solver=solver, issues=issues).theta2  # Newton in NumPy; the rest compiled
+    if out is None:
+        out = PickMotion(np.empty((n, p, 3)), np.empty((n, p, 3)), np.empty((n, p, 3)))
+    loop = np.empty((7, n))
+    flags = np.empty(n, dtype=np.int8)
+    kernel.run(g.packed, values, machine.r1, theta2, threads, out.position, out.velocity, out.acceleration,
+               loop, flags)
+    if flags.any():
+        c, l_Y = g.loop, s.l_Y
+        flag_rows(flags == kernel.UNREACHABLE, lambda i: unreachable_error(c, l_Y, i), issues)
+        flag_rows(flags == kernel.SINGULAR, lambda i: singular_error(c, l_Y, i, b1_ratio(g, loop[0, i])), issues)
+    return LoopState(*loop), out
 
-    Only for results without row-level issues (their masks and indices are chunk-relative).
-    """
-    if any(p.issues for p in parts):
-        raise ValueError("concatenate() joins results without row-level issues only")
-    def join(objs):
-        first = objs[0]
-        return type(first)(**{
-            f.name: (np.concatenate([getattr(o, f.name) for o in objs]) if isinstance(getattr(first, f.name), np.ndarray)
-                     else getattr(first, f.name))
-            for f in fields(first)
-        })
-    return ForwardResult(
-        pick_names=parts[0].pick_names, states=join([p.states for p in parts]), loop=join([p.loop for p in parts]),
-        picks=join([p.picks for p in parts]), bad=np.concatenate([p.bad for p in parts]),
-    )

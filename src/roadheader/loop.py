@@ -89,7 +89,7 @@ def loop_constants(geom: Geometry) -> LoopConstants:
 
 def check_branch(geom: Geometry, source: str) -> None:
     """Raise :class:`InputError` if the loop is degenerate or ``theta2_guess`` cannot pick a branch."""
-    c = loop_constants(geom)
+    c = geom.loop
     if c.d_xy == 0 or c.r3_xy == 0:
         raise InputError(
             f"{source}: geometry: the cylinder hinges O4 and O5 lie on the boom pivot axis "
@@ -105,15 +105,35 @@ def check_branch(geom: Geometry, source: str) -> None:
 
 def reachable_interval(geom: Geometry) -> tuple[float, float]:
     """``(lo, hi)`` in mm: the l_Y for which the loop closes (MODEL.md)."""
-    return loop_constants(geom).interval
+    return geom.loop.interval
+
+
+def unreachable_error(c: LoopConstants, l_Y: np.ndarray, i: int) -> UnreachableError:
+    """The error for state ``i`` whose l_Y (mm) lies outside the reachable interval."""
+    lo, hi = c.interval
+    return UnreachableError(
+        f"l_Y = {l_Y[i]:.10g} mm is unreachable: the loop closes only for l_Y in [{lo:.10g}, {hi:.10g}] mm",
+        value=float(l_Y[i]), interval=(lo, hi), index=i)
+
+
+def singular_error(c: LoopConstants, l_Y: np.ndarray, i: int, ratio: float) -> SingularPoseError:
+    """The error for state ``i`` at a singular pose; ``ratio`` = |b1| / (|d_xy| |r3_xy|)."""
+    return SingularPoseError(
+        f"l_Y = {l_Y[i]:.10g} mm puts the lift cylinder in line with the boom pivot "
+        f"(|b1| / (|d_xy| |r3_xy|) = {ratio:.3g} <= {SINGULAR_TOLERANCE:g}): omega2 is unbounded; "
+        f"keep l_Y strictly inside ({c.interval[0]:.10g}, {c.interval[1]:.10g}) mm", ratio=float(ratio), index=i)
+
+
+def b1_ratio(geom: Geometry, theta2) -> np.ndarray:
+    """|b1| / (|d_xy| |r3_xy|) at boom angle(s) theta2 (rad): 0 at a singular pose, at most 1."""
+    c = geom.loop
+    return np.abs(apply(Rz(theta2), Sz @ geom.r3) @ c.d) / (c.d_xy * c.r3_xy)
 
 
 def _unreachable(c: LoopConstants, l_Y: np.ndarray, issues: list | None) -> np.ndarray:
     lo, hi = c.interval
     bad = ~((l_Y >= lo) & (l_Y <= hi)) & np.isfinite(l_Y)
-    flag_rows(bad, lambda i: UnreachableError(
-        f"l_Y = {l_Y[i]:.10g} mm is unreachable: the loop closes only for l_Y in [{lo:.10g}, {hi:.10g}] mm",
-        value=float(l_Y[i]), interval=(lo, hi), index=i), issues)
+    flag_rows(bad, lambda i: unreachable_error(c, l_Y, i), issues)
     return bad
 
 
@@ -123,7 +143,7 @@ def theta2_closed_form(geom: Geometry, l_Y, *, issues: list | None = None) -> np
     ``l_Y``: ``(n_states,)``.  An unreachable l_Y raises :class:`UnreachableError`
     (or, with an ``issues`` list, gives NaN and is recorded there).
     """
-    c = loop_constants(geom)
+    c = geom.loop
     l_Y = as_float(l_Y)
     bad = _unreachable(c, l_Y, issues)
     x = np.clip((l_Y**2 - c.K0) / c.A, -1.0, 1.0)
@@ -145,7 +165,7 @@ def theta2_newton(
     its residuals are at round-off level or its step is below ``tol``; states not
     solved after ``max_iter`` steps raise :class:`ConvergenceError`.
     """
-    c = loop_constants(geom)
+    c = geom.loop
     l_Y = as_float(l_Y)
     bad = _unreachable(c, l_Y, issues)
     K3 = np.where(bad, np.nan, l_Y**2 - c.K0)
@@ -184,7 +204,7 @@ def cylinder_angle(geom: Geometry, theta2) -> np.ndarray:
 
     ``theta2``: ``(n_states,)`` rad; no iteration is needed (eq. 47).
     """
-    cyl = loop_constants(geom).d + apply(Rz(theta2), geom.r3)
+    cyl = geom.loop.d + apply(Rz(theta2), geom.r3)
     return np.arctan2(cyl[..., 1], cyl[..., 0])
 
 
@@ -229,7 +249,7 @@ def solve_loop(
     l_Y, l_Y_dot, l_Y_ddot = np.broadcast_arrays(*map(as_float, (l_Y, l_Y_dot, l_Y_ddot)))
     solve = theta2_closed_form if solver == "closed-form" else theta2_newton
     theta2 = solve(geom, l_Y, issues=issues)
-    c = loop_constants(geom)
+    c = geom.loop
     R2 = Rz(theta2)
     R2_Sz_r3 = apply(R2, Sz @ geom.r3)
     R2_Sz2_r3 = apply(R2, Sz @ Sz @ geom.r3)
@@ -237,11 +257,7 @@ def solve_loop(
     b2 = R2_Sz2_r3 @ c.d
     ratio = np.abs(b1) / (c.d_xy * c.r3_xy)
     singular = ratio <= SINGULAR_TOLERANCE
-    flag_rows(singular, lambda i: SingularPoseError(
-        f"l_Y = {l_Y[i]:.10g} mm puts the lift cylinder in line with the boom pivot "
-        f"(|b1| / (|d_xy| |r3_xy|) = {ratio[i]:.3g} <= {SINGULAR_TOLERANCE:g}): omega2 is unbounded; "
-        f"keep l_Y strictly inside ({c.interval[0]:.10g}, {c.interval[1]:.10g}) mm", ratio=float(ratio[i]), index=i),
-        issues)
+    flag_rows(singular, lambda i: singular_error(c, l_Y, i, ratio[i]), issues)
     b1 = np.where(singular, np.nan, b1)
 
     theta4 = cylinder_angle(geom, theta2)

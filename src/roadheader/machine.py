@@ -23,6 +23,7 @@ A machine file (lengths mm, angles rad; MODEL.md "Geometry parameters")::
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import Annotated
 
@@ -31,6 +32,8 @@ from pydantic import Field, model_validator
 
 from .config import Strict, read_toml, validate
 from .errors import InputError
+from .head import CuttingHead, CuttingHeadFile, radial_axes
+from .kernel import pack_geometry
 from .loop import check_branch, loop_constants, stroke_range
 
 Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
@@ -64,6 +67,15 @@ class _GeometryFile(Strict):
 class _PickFile(Strict):
     name: str | None = Field(None, min_length=1, description="pick name (default: its 1-based position)")
     r1: Vec3 = Field(description="pick tip from O3 in the head frame, [x, y, z] mm")
+    axis: Vec3 | None = Field(None, description="pick axis direction in the head frame (default: radial)")
+
+    @model_validator(mode="after")
+    def _axis(self):
+        if self.axis is None and self.r1[0] == self.r1[1] == 0:
+            raise ValueError("a pick on the head axis has no radial direction: give its axis = [x, y, z]")
+        if self.axis is not None and not any(self.axis):
+            raise ValueError("axis must be a non-zero vector")
+        return self
 
 
 def _ordered(lo_hi: list[float], key: str) -> tuple[float, float]:
@@ -92,8 +104,15 @@ class _LimitsFile(Strict):
 class _MachineFile(Strict):
     name: str = Field(min_length=1, description="machine name")
     geometry: _GeometryFile
-    picks: list[_PickFile] = Field(min_length=1, description="at least one [[picks]] table with r1 = [x, y, z] mm")
+    picks: list[_PickFile] = Field([], description="[[picks]] tables with r1 = [x, y, z] mm")
+    cutting_head: CuttingHeadFile | None = None
     limits: _LimitsFile = _LimitsFile()
+
+    @model_validator(mode="after")
+    def _some_picks(self):
+        if not self.picks and self.cutting_head is None:
+            raise ValueError("no picks: give [[picks]] tables (r1 = [x, y, z] mm) and/or a [cutting_head]")
+        return self
 
 
 def _frozen(a) -> np.ndarray:
@@ -114,6 +133,11 @@ class Geometry:
     pinion_radius: float
     theta2_guess: float = 0.0
 
+    #: The loop's geometry-only constants (:class:`~roadheader.loop.LoopConstants`), computed once.
+    loop = cached_property(loop_constants)
+    #: The same, packed for the compiled kernel (:func:`~roadheader.kernel.pack_geometry`).
+    packed = cached_property(pack_geometry)
+
 
 @dataclass(frozen=True)
 class Limits:
@@ -132,7 +156,9 @@ class Limits:
 class Machine:
     """A roadheader: geometry, picks, limits, and what was assumed to describe it.
 
-    ``r1`` is ``(n_picks, 3)`` mm in the head frame (O3), in the order of ``pick_names``.
+    ``r1`` is ``(n_picks, 3)`` mm in the head frame (O3), in the order of ``pick_names``;
+    ``pick_axes`` the picks' unit axis directions ``(n_picks, 3)`` in the same frame
+    (None: radial).  Explicit ``[[picks]]`` come first, then the generated ``head``'s.
     ``assumptions`` are the plain-language statements ``machine show`` prints.
     """
 
@@ -143,6 +169,13 @@ class Machine:
     limits: Limits = Limits()
     source: str = "(in memory)"
     assumptions: tuple[str, ...] = field(default=())
+    pick_axes: np.ndarray | None = None
+    head: CuttingHead | None = None
+
+    @property
+    def axes(self) -> np.ndarray:
+        """Unit pick axes ``(n_picks, 3)``, head frame (radial where none were given)."""
+        return self.pick_axes if self.pick_axes is not None else radial_axes(self.r1)
 
     @property
     def n_picks(self) -> int:
@@ -165,15 +198,26 @@ def machine_from_file_data(data: dict, source: str, preset: str | None = None) -
     """Build a :class:`Machine` from parsed TOML ``data``; ``source`` names it in errors."""
     spec = validate(_MachineFile, data, source)
     g = spec.geometry
-    names = []
-    for i, pick in enumerate(spec.picks, start=1):
-        name = pick.name if pick.name is not None else str(i)
-        if name in names:
-            raise InputError(f"{source}: picks[{i - 1}].name: duplicate pick name {name!r}; names must be unique")
-        names.append(name)
+    names = [p.name if p.name is not None else str(i) for i, p in enumerate(spec.picks, start=1)]
+    r1 = [p.r1 for p in spec.picks]
+    axes = [np.array(p.axis) / np.linalg.norm(p.axis) if p.axis is not None else radial_axes(np.array([p.r1]))[0]
+            for p in spec.picks]
+    head = spec.cutting_head.build() if spec.cutting_head is not None else None
+    if head is not None:
+        head_names, head_r1, head_axes = head.generate()
+        names += head_names
+        r1 += list(head_r1)
+        axes += list(head_axes)
+    seen = set()
+    for i, name in enumerate(names):
+        if name in seen:
+            raise InputError(f"{source}: picks: duplicate pick name {name!r} (pick {i + 1}); names must be unique")
+        seen.add(name)
     assumptions = list(PRESET_ASSUMPTIONS.get(preset, ()))
     if "theta2_guess" not in data["geometry"]:
         assumptions.append("theta2_guess not given: 0 rad is used to select the assembly branch.")
+    if head is not None and "tilt" not in data["cutting_head"] and "skew" not in data["cutting_head"]:
+        assumptions.append("cutting_head tilt and skew not given: pick axes are radial (tilt = skew = 0).")
     lim = spec.limits
     return Machine(
         name=spec.name,
@@ -182,10 +226,12 @@ def machine_from_file_data(data: dict, source: str, preset: str | None = None) -
             pinion_radius=g.pinion_radius, theta2_guess=g.theta2_guess,
         ),
         pick_names=tuple(names),
-        r1=_frozen([p.r1 for p in spec.picks]),
+        r1=_frozen(r1),
         limits=Limits(**{k: (tuple(v) if v is not None else None) for k, v in lim.model_dump().items()}),
         source=source,
         assumptions=tuple(assumptions),
+        pick_axes=_frozen(axes),
+        head=head,
     )
 
 
@@ -204,7 +250,7 @@ def _vec(v) -> str:
 def describe_machine(machine: Machine) -> str:
     """The text ``roadheader machine show`` prints: geometry, loop range, branch, limits, picks, assumptions."""
     g = machine.geometry
-    c = loop_constants(g)
+    c = g.loop
     rng = stroke_range(g)
     deg = np.degrees
     lines = [

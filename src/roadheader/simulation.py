@@ -1,25 +1,27 @@
 """Simulation: a scenario's actuator profiles on its time grid, through the forward kinematics.
 
 Nothing is integrated: the actuator motions are given, so each time step is
-independent (MODEL.md "Calculation flow") and the grid is evaluated in chunks of
-whole arrays (a chunk is the unit of progress reporting).
+independent (MODEL.md "Calculation flow").  :func:`simulate` evaluates a whole
+run in memory; :func:`iter_chunks` yields it in consecutive chunks of states, so
+that runs of any length stream to disk in bounded memory (the chunks of a run
+equal the unsplit run, bit for bit).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
 
 from .errors import RowError
-from .kinematics import HEAD, LIFT, SLEEVE, SLEW_ANGLE, SLEW_RACK, ForwardResult, concatenate, forward
+from .kinematics import HEAD, LIFT, SLEEVE, SLEW_ANGLE, SLEW_RACK, ForwardResult, forward
 from .loop import Solver
 from .machine import Machine
 from .scenario import Scenario
 
-#: States per chunk of :func:`simulate`; bounds the temporaries of one forward pass.
-CHUNK_STATES = 20_000
+#: States per chunk of :func:`iter_chunks` when not given: bounds one chunk's arrays to ~ 20 MB per pick-thousand.
+CHUNK_STATES = 4096
 
 
 def actuator_names(scenario: Scenario) -> tuple[str, ...]:
@@ -39,7 +41,8 @@ def actuator_states(scenario: Scenario, t) -> dict[str, np.ndarray]:
 
 @dataclass(frozen=True)
 class Simulation:
-    """A run: times ``t`` ``(n_states,)`` s, the actuator states by name ``(n_states,)``, and the kinematics."""
+    """A run (or a chunk of one): times ``t`` ``(n_states,)`` s, actuator states by name ``(n_states,)``,
+    and the kinematics ``result``."""
 
     machine: Machine
     scenario: Scenario
@@ -48,31 +51,38 @@ class Simulation:
     result: ForwardResult
 
 
-def simulate(
+def iter_chunks(
     machine: Machine,
     scenario: Scenario,
     *,
-    solver: Solver = "closed-form",
+    t: np.ndarray | None = None,
     chunk_states: int = CHUNK_STATES,
-    progress: Callable[[int], None] | None = None,
-) -> Simulation:
-    """Run ``scenario`` on ``machine``.
+    solver: Solver = "closed-form",
+    threads: int = 1,
+    backend: str = "compiled",
+) -> Iterator[Simulation]:
+    """Yield the run as consecutive :class:`Simulation` chunks of at most ``chunk_states`` states.
 
-    ``progress(n)`` is called after each chunk with the number of states it held.
-    A state the machine cannot take (unreachable or singular l_Y, a stroke outside
-    ``[limits]``) raises the row-level error with its time in the message.
+    ``t``: the times to evaluate (s, 1-D); default the scenario's grid.  A state
+    the machine cannot take (unreachable or singular l_Y, a stroke outside
+    ``[limits]``) raises its row-level error, with the time in the message and
+    the absolute state index.
     """
-    t = scenario.time_grid()
-    actuators = actuator_states(scenario, t)
-    parts = []
+    t = scenario.time_grid() if t is None else np.asarray(t, dtype=float)
     for lo in range(0, t.size, chunk_states):
-        chunk = {k: v[lo:lo + chunk_states] for k, v in actuators.items()}
+        tc = t[lo:lo + chunk_states]
+        actuators = actuator_states(scenario, tc)
         try:
-            parts.append(forward(machine, chunk, solver=solver))
+            result = forward(machine, actuators, solver=solver, threads=threads, backend=backend)
         except RowError as exc:
             i = lo + exc.index
             raise exc.relocated(f"{scenario.source}: at t = {t[i]:.10g} s: ", i) from None
-        if progress is not None:
-            progress(len(chunk["l_Y"]))
-    return Simulation(machine, scenario, t, actuators, concatenate(parts))
+        yield Simulation(machine, scenario, tc, actuators, result)
 
+
+def simulate(machine: Machine, scenario: Scenario, *, t: np.ndarray | None = None, solver: Solver = "closed-form",
+             threads: int = 1, backend: str = "compiled") -> Simulation:
+    """Run ``scenario`` on ``machine`` in memory (see :func:`iter_chunks` for the arguments and errors)."""
+    t = scenario.time_grid() if t is None else np.asarray(t, dtype=float)
+    return next(iter_chunks(machine, scenario, t=t, chunk_states=max(t.size, 1), solver=solver, threads=threads,
+                            backend=backend))

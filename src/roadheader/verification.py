@@ -1,5 +1,7 @@
 """Finite-difference checks of the analytic rates: the independent computation the tests compare against.
 
+They check the NumPy reference (``backend="numpy"``); the compiled kernel is checked against the reference.
+
 For one state with rates and accelerations, each actuator is moved along its
 Taylor polynomial ``q(t) = q + q_dot t + q_ddot t^2 / 2``, the *positions*
 (theta2, theta4, every pick tip) are evaluated at ``t = -h, 0, h``, and
@@ -43,7 +45,7 @@ def _positions(machine: Machine, state: Mapping[str, float], h: float, solver: s
     for q, qd, qdd in (SLEW_ANGLE, LIFT, SLEEVE, HEAD):
         x0, v0, a0 = (FD_DTYPE(state.get(k, 0.0)) for k in (q, qd, qdd))
         columns[q] = x0 + v0 * times + a0 * times**2 / 2
-    res = forward(machine, columns, solver=solver)
+    res = forward(machine, columns, solver=solver, backend="numpy")
     return {"theta2": res["theta2"], "theta4": res["theta4"], "position": res.picks.position}
 
 
@@ -70,7 +72,7 @@ def fd_errors(machine: Machine, state: Mapping[str, float], h: float, solver: st
 
 def analytic_rates(machine: Machine, state: Mapping[str, float], solver: str = "closed-form") -> dict[str, np.ndarray]:
     """The analytic values of the quantities in :data:`CHECKED` for one state (shapes as :func:`fd_errors`)."""
-    exact = forward(machine, {k: [v] for k, v in state.items()}, solver=solver)
+    exact = forward(machine, {k: [v] for k, v in state.items()}, solver=solver, backend="numpy")
     return {"omega2": exact["omega2"][0], "alpha2": exact["alpha2"][0], "omega4": exact["omega4"][0],
             "alpha4": exact["alpha4"][0], "v": exact.picks.velocity[0], "a": exact.picks.acceleration[0]}
 
