@@ -30,7 +30,7 @@ import numpy as np
 from . import kernel
 from .errors import InputError, LimitError, NonFiniteError, flag_rows
 from .loop import LoopState, Solver, b1_ratio, singular_error, solve_loop, unreachable_error
-from .machine import Limits, Machine
+from .machine import Machine
 from .picks import PickMotion, pick_motion
 from .rotations import as_float, wrap_angle
 
@@ -177,7 +177,7 @@ def _check_states(machine: Machine, s: States, issues: list) -> States:
     values = s.values
     finite = np.isfinite(values)
     lim = machine.limits
-    if finite.all() and lim == _NO_LIMITS:
+    if finite.all() and lim.empty:
         return s
     shown_names = SLEW_RACK + STATE_ORDER[3:] if s.slew_input == "H" else STATE_ORDER
     blanked = None
@@ -204,7 +204,6 @@ def _check_states(machine: Machine, s: States, issues: list) -> States:
     return s if blanked is None else States(blanked, s.slew_input)
 
 
-_NO_LIMITS = Limits()
 BACKENDS = ("compiled", "numpy")
 
 
@@ -275,9 +274,9 @@ def _compiled(machine: Machine, s: States, solver: Solver, threads: int, out: Pi
         out = PickMotion(np.empty((n, p, 3)), np.empty((n, p, 3)), np.empty((n, p, 3)))
     loop = np.empty((7, n))
     flags = np.empty(n, dtype=np.int8)
-    kernel.run(g.packed, values, machine.r1, theta2, threads, out.position, out.velocity, out.acceleration,
-               loop, flags)
-    if flags.any():
+    flagged = kernel.run(g.packed, values, machine.r1, theta2, threads, out.position, out.velocity,
+                         out.acceleration, loop, flags)
+    if flagged:
         c, l_Y = g.loop, s.l_Y
         flag_rows(flags == kernel.UNREACHABLE, lambda i: unreachable_error(c, l_Y, i), issues)
         flag_rows(flags == kernel.SINGULAR, lambda i: singular_error(c, l_Y, i, b1_ratio(g, loop[0, i])), issues)

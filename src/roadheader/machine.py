@@ -151,6 +151,11 @@ class Limits:
     H: tuple[float, float] | None = None
     theta1: tuple[float, float] | None = None
 
+    @property
+    def empty(self) -> bool:
+        """True when no stroke is limited."""
+        return self.l_Y is None and self.l_S is None and self.H is None and self.theta1 is None
+
 
 @dataclass(frozen=True)
 class Machine:
