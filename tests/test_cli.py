@@ -44,7 +44,7 @@ def test_simulate_paper(capsys, tmp_path):
     assert code == 0, err
     assert sorted(p.name for p in out_dir.iterdir()) == [
         "fig4_boom_cylinder.png", "fig5_pick_position_velocity.png", "fig6_pick_acceleration.png",
-        "fig7_pick_path.png", "results.csv"]
+        "fig7_pick_path.png", "fig8_all_pick_paths.png", "pick_extremes.csv", "results.csv"]
     header, rows = read(out_dir / "results.csv")
     assert header == ["t", "H", "H_dot", "H_ddot", "l_Y", "l_Y_dot", "l_Y_ddot", "l_S", "l_S_dot", "l_S_ddot",
                       "theta3", "omega3", "alpha3", "pick", *OUTPUT_NAMES]
@@ -125,8 +125,8 @@ def test_fk_columns_order_and_precision(capsys, tmp_path, machine_file):
     res = rh.forward(rh.load_machine(machine_file), {"l_S": [1538.0, 1600.0], "H": [0.0, 300.0],
                                                       "l_Y": [2096.0, 2200.0], "l_Y_dot": [1.5, 0.0], "omega3": 2.1})
     by_name = {k: [r[i] for r in rows] for i, k in enumerate(header)}
-    assert by_name["vx"][3] == repr(float(res["vx"][1, 1]))  # full precision, not rounded
-    assert by_name["theta2"][0] == by_name["theta2"][1] == repr(float(res["theta2"][0]))
+    assert float(by_name["vx"][3]) == float(res["vx"][1, 1])  # full precision: reads back to the same double
+    assert by_name["theta2"][0] == by_name["theta2"][1] and float(by_name["theta2"][0]) == float(res["theta2"][0])
 
 
 def test_fk_theta1_input_is_not_repeated(capsys, tmp_path):
@@ -157,7 +157,7 @@ def test_fk_keep_going(capsys, tmp_path):
     assert col["x"][0] != "nan" and col["theta2"][1] == "nan" and col["x"][1] == "nan"
     assert col["theta2"][2] != "nan" and col["x"][2] == "nan"
     assert col["x"][3] != "nan" and col["vx"][3] == "nan" and col["ax"][3] == "nan"
-    assert col["theta1"][1] == "0.0"
+    assert float(col["theta1"][1]) == 0.0
 
 
 def fk_error(capsys, tmp_path, states_text, *extra, machine="paper-2016"):
@@ -248,3 +248,84 @@ def test_help_and_version(capsys):
     assert code == 0 and "simulate" in out and "fk" in out
     code, out, _ = run(capsys, "--version")
     assert code == 0 and rh.__version__ in out
+
+
+# ---------------------------------------------------------------- formats, heads
+
+def test_csv_floats_read_back_exactly(tmp_path):
+    from roadheader.io import write_table
+    import pyarrow as pa
+    rng = np.random.default_rng(1)
+    values = np.concatenate([rng.standard_normal(500) * 10.0 ** rng.integers(-300, 300, 500),
+                             [0.0, -0.0, 1.0, 0.1, 1 / 3, 2.0**-1074, 1.7976931348623157e308, np.nan]])
+    write_table(tmp_path / "f.csv", "csv", {"x": pa.array(values), "s": pa.array(["a"] * len(values))})
+    header, rows = read(tmp_path / "f.csv")
+    assert header == ["x", "s"]
+    back = np.array([float(r[0]) for r in rows])
+    np.testing.assert_array_equal(back, values)  # NaN == NaN here
+
+
+def test_simulate_parquet_equals_csv(capsys, tmp_path):
+    import pyarrow.parquet as pq
+    run(capsys, "simulate", "-m", "transverse-72", "--out", str(tmp_path / "c"), "--no-figures", "--dt", "0.5")
+    run(capsys, "simulate", "-m", "transverse-72", "--out", str(tmp_path / "p"), "--no-figures", "--dt", "0.5",
+        "--format", "parquet", "--threads", "2")
+    header, rows = read(tmp_path / "c" / "results.csv")
+    table = pq.read_table(tmp_path / "p" / "results.parquet")
+    assert table.column_names == header and table.num_rows == len(rows) == 81 * 72
+    assert table["pick"].to_pylist() == [r[header.index("pick")] for r in rows]
+    for name in ("t", "theta2", "x", "az"):
+        np.testing.assert_array_equal(table[name].to_numpy(), [float(r[header.index(name)]) for r in rows])
+    ext_header, ext = read(tmp_path / "c" / "pick_extremes.csv")
+    assert ext_header == ["pick", "speed_min", "speed_max", "t_speed_max", "accel_max", "t_accel_max"]
+    assert len(ext) == 72 and ext[0][0] == "L1-P01-right"
+
+
+def test_pick_extremes_are_the_run_extremes(capsys, tmp_path):
+    run(capsys, "simulate", "-m", "transverse-72", "--out", str(tmp_path), "--no-figures", "--dt", "0.25")
+    sim = rh.simulate(rh.load_machine("transverse-72"), dataclasses_replace_dt(rh.load_scenario("paper-2016"), 0.25))
+    header, ext = read(tmp_path / "pick_extremes.csv")
+    speed = sim.result["speed"]
+    np.testing.assert_allclose([float(r[2]) for r in ext], speed.max(axis=0), rtol=1e-15)
+    np.testing.assert_allclose([float(r[1]) for r in ext], speed.min(axis=0), rtol=1e-15)
+    acc = np.linalg.norm(sim.result.picks.acceleration, axis=-1)
+    np.testing.assert_allclose([float(r[4]) for r in ext], acc.max(axis=0), rtol=1e-15)
+    np.testing.assert_array_equal([float(r[3]) for r in ext], sim.t[speed.argmax(axis=0)])
+
+
+def dataclasses_replace_dt(scenario, dt):
+    import dataclasses
+    return dataclasses.replace(scenario, dt=dt)
+
+
+def test_fk_parquet_and_format_errors(capsys, tmp_path):
+    import pyarrow.parquet as pq
+    states = write_states(tmp_path, "note,H,l_Y,l_S\nfirst,0,2100,1538\nsecond,10,2150,1600\n")
+    out = tmp_path / "o.parquet"
+    assert run(capsys, "fk", "--machine", "paper-2016", "--states", str(states), "--out", str(out))[0] == 0
+    table = pq.read_table(out)
+    assert table.column_names[:5] == ["note", "H", "l_Y", "l_S", "pick"]
+    assert table["note"].to_pylist() == ["first", "second"] and table["l_Y"].to_pylist() == [2100.0, 2150.0]
+    code, _, err = run(capsys, "fk", "--machine", "paper-2016", "--states", str(states), "--out", str(tmp_path / "o.dat"))
+    assert_clean_error(code, err, "o.dat", "cannot tell the output format", "--format")
+    assert run(capsys, "fk", "--machine", "paper-2016", "--states", str(states), "--out", str(tmp_path / "o.dat"),
+               "--format", "csv")[0] == 0
+
+
+def test_fk_quotes_only_what_needs_it(capsys, tmp_path):
+    states = write_states(tmp_path, 'note,H,l_Y,l_S\n"a, b",0,2100,1538\nplain,0,2100,1538\n')
+    out = tmp_path / "o.csv"
+    assert run(capsys, "fk", "--machine", "paper-2016", "--states", str(states), "--out", str(out))[0] == 0
+    header, rows = read(out)
+    assert rows[0][0] == "a, b" and rows[1][0] == "plain"
+    assert out.read_text().splitlines()[0].startswith("note,H,l_Y")
+
+
+def test_machine_show_picks_csv_and_figures(capsys, tmp_path):
+    code, out, _ = run(capsys, "machine", "show", "transverse-72", "--picks-csv", str(tmp_path / "p.csv"),
+                       "--figures", str(tmp_path / "fig"))
+    assert code == 0 and "picks: 72" in out and "3 lines x 12 picks x 2 heads" in out and "60 more" in out
+    header, rows = read(tmp_path / "p.csv")
+    assert header == ["pick", "r1_x", "r1_y", "r1_z", "radius", "angle", "axis_x", "axis_y", "axis_z"]
+    assert len(rows) == 72 and rows[0][0] == "L1-P01-right" and rows[-1][0] == "L3-P12-left"
+    assert sorted(p.name for p in (tmp_path / "fig").iterdir()) == ["head_3d.png", "head_layout.png"]

@@ -6,6 +6,9 @@ Every error roadheader raises on purpose, and every usage error, is printed as o
 
 from __future__ import annotations
 
+import contextlib
+import dataclasses
+import os
 import sys
 import time
 from pathlib import Path
@@ -15,15 +18,24 @@ import numpy as np
 
 from . import __version__
 from .errors import InputError, RoadheaderError, RowError
-from .io import read_states_csv, result_columns, staged_directory, staged_file, write_csv
+from .io import (
+    FORMATS, TableWriter, output_format, pick_extremes_table, picks_table, read_states_csv, result_table,
+    staged_directory, write_table,
+)
 from .kinematics import forward
 from .loop import SOLVERS
 from .machine import describe_machine, load_machine
-from .plots import save_paper_figures
+from .plots import save_head_figures, save_run_figures
 from .scenario import load_scenario
-from .simulation import CHUNK_STATES, actuator_names, simulate
+from .simulation import RunSummary, decimated_times, iter_chunks, simulate
 
 PRESET = "paper-2016"
+#: Output rows per chunk of a streamed run (states x picks); bounds memory whatever the duration.
+ROWS_PER_CHUNK = 131_072
+#: Runs with more rows than this show a progress bar.
+PROGRESS_MIN_ROWS = 2_000_000
+#: Figures draw at most this many states (every k-th); the files keep every state.
+PLOT_MAX_STATES = 10_000
 solver_option = click.option(
     "--solver", type=click.Choice(SOLVERS), default="closed-form", show_default=True,
     help="How the lift-cylinder loop is solved for theta2.")
@@ -42,42 +54,73 @@ def cli() -> None:
     """
 
 
+def _progress(n: int, label: str, show: bool):
+    """A progress bar with ETA on stderr when ``show``, else a stand-in that does nothing."""
+    if show:
+        return click.progressbar(length=n, label=label, file=sys.stderr, show_eta=True, show_percent=True)
+    return contextlib.nullcontext(_Quiet())
+
+
+class _Quiet:
+    def update(self, n: int) -> None:
+        pass
+
+
+threads_option = click.option("--threads", type=click.IntRange(1), default=os.cpu_count() or 1, show_default=True,
+                              help="Threads for the compiled kernel.")
+
+
 @cli.command("simulate")
 @click.option("--machine", "-m", "machine_spec", default=PRESET, show_default=True, help="Machine TOML file or preset.")
 @click.option("--scenario", "-s", "scenario_spec", default=PRESET, show_default=True,
               help="Scenario TOML file or preset (paper-2016, paper-2016-ends).")
 @click.option("--out", "-o", "out_dir", default="roadheader-out", show_default=True, type=click.Path(path_type=Path),
-              help="Directory for results.csv and the figures.")
-@click.option("--figures/--no-figures", default=True, show_default=True, help="Draw the paper's Figures 4-7.")
+              help="Directory for the results, the per-pick extremes and the figures.")
+@click.option("--format", "fmt", type=click.Choice(FORMATS), default="csv", show_default=True,
+              help="results.csv or results.parquet.")
+@click.option("--dt", type=click.FloatRange(min=0, min_open=True), default=None,
+              help="Time step (s) instead of the scenario's.")
+@click.option("--figures/--no-figures", default=True, show_default=True, help="Draw the figures.")
 @solver_option
-def simulate_cmd(machine_spec: str, scenario_spec: str, out_dir: Path, figures: bool, solver: str) -> None:
-    """Run a scenario: write DIR/results.csv and PNG figures after the paper's Figures 4-7."""
+@threads_option
+def simulate_cmd(machine_spec: str, scenario_spec: str, out_dir: Path, fmt: str, dt: float | None, figures: bool,
+                 solver: str, threads: int) -> None:
+    """Run a scenario: DIR/results.csv (or .parquet), DIR/pick_extremes.csv and figures after the paper's Figs. 4-7."""
     machine, scenario = load_machine(machine_spec), load_scenario(scenario_spec)
-    n = scenario.time_grid().size
+    if dt is not None:
+        scenario = dataclasses.replace(scenario, dt=dt)
+    t = scenario.time_grid()
+    n, p = t.size, machine.n_picks
+    chunk = max(1, ROWS_PER_CHUNK // p)
     start = time.perf_counter()
-    if n > CHUNK_STATES:
-        with click.progressbar(length=n, label="simulating", file=sys.stderr, show_eta=True) as bar:
-            sim = simulate(machine, scenario, solver=solver, progress=bar.update)
-    else:
-        sim = simulate(machine, scenario, solver=solver)
-    elapsed = time.perf_counter() - start
-    names = ("t",) + actuator_names(scenario)
-    values = {"t": sim.t, **sim.actuators}
-    header, columns = result_columns(names, [list(map(repr, values[k].tolist())) for k in names], sim.result)
+    summary = None
     with staged_directory(out_dir) as tmp:
-        write_csv(tmp / "results.csv", header, columns)
-        written = save_paper_figures(sim.t, sim.result, tmp) if figures else []
-    res = sim.result
+        with TableWriter(tmp / f"results.{fmt}", fmt) as writer, \
+                _progress(n, "simulating", show=n * p > PROGRESS_MIN_ROWS) as bar:
+            for part in iter_chunks(machine, scenario, t=t, chunk_states=chunk, solver=solver, threads=threads):
+                writer.write(result_table({"t": part.t, **part.actuators}, part.result))
+                this = RunSummary.of(part)
+                summary = this if summary is None else summary.merge(this)
+                bar.update(part.t.size)
+        elapsed = time.perf_counter() - start
+        with TableWriter(tmp / "pick_extremes.csv", "csv") as writer:
+            writer.write(pick_extremes_table(machine, summary))
+        written = []
+        if figures:
+            shown = simulate(machine, scenario, t=decimated_times(t, PLOT_MAX_STATES), solver=solver, threads=threads)
+            written = save_run_figures(shown.t, shown.result, tmp, decimated=shown.t.size < n)
     deg = np.degrees
-    speed = res["speed"]
     click.echo(f"machine {machine.name} ({machine.source}); scenario {scenario.name} ({scenario.source})")
-    click.echo(f"  {n} states x {machine.n_picks} pick(s): t = {sim.t[0]:g} .. {sim.t[-1]:g} s, "
-               f"dt = {scenario.dt:g} s, loop solver {solver}, kinematics {elapsed:.3f} s")
+    click.echo(f"  {n} states x {p} pick(s) = {n * p} rows: t = {t[0]:g} .. {t[-1]:g} s, dt = {scenario.dt:g} s, "
+               f"loop solver {solver}, {threads} thread(s), {elapsed:.2f} s")
     for k in ("theta2", "theta4"):
-        click.echo(f"  {k}: {deg(res[k].min()):.4f} .. {deg(res[k].max()):.4f} deg")
-    j = int(np.unravel_index(np.argmax(speed), speed.shape)[1])
-    click.echo(f"  pick speed |v|: {speed.min():.4f} .. {speed.max():.4f} mm/s (max at pick {res.pick_names[j]})")
-    click.echo(f"  wrote {out_dir / 'results.csv'}" + (f" and {len(written)} figures" if written else ""))
+        lo, hi = getattr(summary, k)
+        click.echo(f"  {k}: {deg(lo):.4f} .. {deg(hi):.4f} deg")
+    j = int(np.argmax(summary.speed_max))
+    click.echo(f"  pick speed |v|: {summary.speed_min.min():.4f} .. {summary.speed_max.max():.4f} mm/s "
+               f"(max at pick {machine.pick_names[j]}, t = {summary.t_speed_max[j]:g} s)")
+    click.echo(f"  wrote {out_dir / f'results.{fmt}'}, {out_dir / 'pick_extremes.csv'}"
+               + (f" and {len(written)} figures" if written else ""))
     for note in scenario.notes + machine.assumptions:
         click.echo(f"note: {note}")
 
@@ -86,18 +129,23 @@ def simulate_cmd(machine_spec: str, scenario_spec: str, out_dir: Path, figures: 
 @click.option("--machine", "-m", "machine_spec", required=True, help="Machine TOML file or preset.")
 @click.option("--states", "states_path", required=True, type=click.Path(path_type=Path),
               help="CSV of actuator states (header row).")
-@click.option("--out", "-o", "out_path", required=True, type=click.Path(path_type=Path), help="Output CSV.")
+@click.option("--out", "-o", "out_path", required=True, type=click.Path(path_type=Path),
+              help="Output file: .csv or .parquet (or say --format).")
+@click.option("--format", "fmt", type=click.Choice(FORMATS), default=None, help="Output format [default: by extension].")
 @click.option("--keep-going", is_flag=True,
               help="Rows with bad values get NaN in their dependent columns instead of failing the run.")
 @solver_option
-def fk_cmd(machine_spec: str, states_path: Path, out_path: Path, keep_going: bool, solver: str) -> None:
+@threads_option
+def fk_cmd(machine_spec: str, states_path: Path, out_path: Path, fmt: str | None, keep_going: bool, solver: str,
+           threads: int) -> None:
     """Forward kinematics of logged or planned actuator states: one output row per (state, pick)."""
+    fmt = output_format(out_path, fmt)
     machine = load_machine(machine_spec)
     table = read_states_csv(states_path)
     for w in table.warnings:
         _warn(w)
     try:
-        res = forward(machine, table.states, solver=solver, errors="nan" if keep_going else "raise")
+        res = forward(machine, table.states, solver=solver, errors="nan" if keep_going else "raise", threads=threads)
     except RowError as exc:
         raise exc.relocated(f"{states_path}: row {exc.index + 1} (line {exc.index + 2}): ", exc.index) from None
     except InputError as exc:
@@ -106,13 +154,14 @@ def fk_cmd(machine_spec: str, states_path: Path, out_path: Path, keep_going: boo
         first = min((err for _, err in res.issues), key=lambda err: err.index)
         _warn(f"{states_path}: {int(res.bad.sum())} of {res.n_states} rows had errors; their dependent columns "
               f"are NaN (first: row {first.index + 1}: {first})")
-    columns = [[row[k] for row in table.cells] for k in range(len(table.header))]
+    # CSV keeps every input cell verbatim; Parquet stores the state columns as numbers.
+    inputs = {name: (table.states[name] if fmt == "parquet" and name in table.states
+                     else [row[k] for row in table.cells]) for k, name in enumerate(table.header)}
     try:
-        header, out_columns = result_columns(table.header, columns, res)
+        columns = result_table(inputs, res)
     except InputError as exc:
         raise InputError(f"{states_path}: line 1: {exc}") from None
-    with staged_file(out_path) as tmp:
-        write_csv(tmp, header, out_columns)
+    write_table(out_path, fmt, columns)
 
 
 @cli.group("machine")
@@ -122,9 +171,18 @@ def machine_group() -> None:
 
 @machine_group.command("show")
 @click.argument("machine_spec", default=PRESET, required=False)
-def machine_show(machine_spec: str) -> None:
+@click.option("--picks-csv", type=click.Path(path_type=Path), help="Write every pick (name, r1, axis, radius) as CSV.")
+@click.option("--figures", "figures_dir", type=click.Path(path_type=Path),
+              help="Write the head layout (unrolled) and the head in 3-D as PNGs into this directory.")
+def machine_show(machine_spec: str, picks_csv: Path | None, figures_dir: Path | None) -> None:
     """Print a machine's geometry, reachable l_Y interval and theta2 range, branch, limits, picks and assumptions."""
-    click.echo(describe_machine(load_machine(machine_spec)))
+    machine = load_machine(machine_spec)
+    if picks_csv is not None:
+        write_table(picks_csv, "csv", picks_table(machine))
+    if figures_dir is not None:
+        with staged_directory(figures_dir) as tmp:
+            save_head_figures(machine, tmp)
+    click.echo(describe_machine(machine))
 
 
 def main(argv: list[str] | None = None) -> None:

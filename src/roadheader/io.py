@@ -2,8 +2,9 @@
 
 No kinematics here.  Every output file is written to a temporary name beside its
 destination and renamed into place only when complete, so a failed run never
-leaves a half-written file.  Floats are written with ``repr`` (shortest string
-that round-trips), never rounded.
+leaves a half-written file.  Outputs are CSV or Parquet, streamed chunk by chunk
+through pyarrow's writers (bounded memory, C++ speed); CSV floats are the
+shortest text that reads back to the same double, never rounded.
 """
 
 from __future__ import annotations
@@ -11,16 +12,23 @@ from __future__ import annotations
 import contextlib
 import csv
 import os
+import re
 import shutil
 import tempfile
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import pyarrow as pa
+import pyarrow.compute as pc
+import pyarrow.csv as pacsv
+import pyarrow.parquet as pq
 
 from .errors import InputError
 from .kinematics import OUTPUT_NAMES, STATE_NAMES, ForwardResult
+from .machine import Machine
+from .simulation import RunSummary
 
 
 @dataclass(frozen=True)
@@ -101,37 +109,115 @@ def _is_float(text: str) -> bool:
     return True
 
 
-def _text(values: np.ndarray) -> list[str]:
-    return list(map(repr, np.asarray(values, dtype=float).ravel().tolist()))
+def result_table(inputs: Mapping[str, Sequence], result: ForwardResult) -> dict[str, pa.Array]:
+    """The output rows of ``fk``/``simulate`` as columns: one row per (state, pick), state-major, picks in machine order.
 
-
-def result_columns(
-    input_names: Sequence[str], input_text: Sequence[Sequence[str]], result: ForwardResult
-) -> tuple[list[str], list[list[str]]]:
-    """The output table of ``fk``/``simulate``: one row per (state, pick), state-major, picks in machine order.
-
-    ``input_text[k]`` holds the n_states cells of input column ``input_names[k]``.
-    Returns ``(header, columns)`` of text: the input columns, then ``pick`` and
-    the :data:`~roadheader.kinematics.OUTPUT_NAMES` (less the slew names given as
-    inputs).  An extra input column named like an output is an :class:`InputError`.
+    ``inputs`` maps each input column to its n_states values (floats, or text kept
+    verbatim).  The columns are the inputs, then ``pick`` and the
+    :data:`~roadheader.kinematics.OUTPUT_NAMES` (less the slew names given as
+    inputs, which are the same quantity).  An extra input column named like an
+    output is an :class:`InputError`.
     """
     n_picks = len(result.pick_names)
     n_states = result.n_states
-    header = list(input_names)
-    columns = [[cell for cell in col for _ in range(n_picks)] for col in input_text]
-    # theta1, omega1, alpha1 given as inputs are the same quantity: written once, as given.
-    derived = ["pick"] + [name for name in OUTPUT_NAMES if not (name in input_names and name in STATE_NAMES)]
+    table: dict[str, pa.Array] = {}
+    rows = None
+    for name, values in inputs.items():
+        if isinstance(values, np.ndarray):
+            table[name] = pa.array(np.repeat(values, n_picks))
+        else:  # text, kept verbatim
+            rows = pa.array(np.repeat(np.arange(n_states), n_picks)) if rows is None else rows
+            table[name] = pa.array(values, type=pa.string()).take(rows)
+    derived = ["pick"] + [name for name in OUTPUT_NAMES if not (name in inputs and name in STATE_NAMES)]
     for name in derived:
-        if name in header:
+        if name in table:
             raise InputError(
                 f"input column {name!r} has the name of a computed output column; rename it (e.g. {name}_measured)")
-        header.append(name)
         if name == "pick":
-            columns.append(list(result.pick_names) * n_states)
+            indices = pa.array(np.tile(np.arange(n_picks, dtype=np.int32), n_states))
+            table[name] = pa.DictionaryArray.from_arrays(indices, pa.array(result.pick_names))
             continue
         values = result[name]
-        columns.append(_text(np.repeat(values, n_picks) if values.ndim == 1 else values))
-    return header, columns
+        table[name] = pa.array(np.repeat(values, n_picks) if values.ndim == 1 else values.ravel())
+    return table
+
+
+FORMATS = ("csv", "parquet")
+_SUFFIXES = {".csv": "csv", ".parquet": "parquet", ".pq": "parquet"}
+_STRUCTURAL = re.compile(r'[,"\r\n]')
+
+
+def output_format(path: str | Path, given: str | None) -> str:
+    """``given`` if set, else the format named by ``path``'s extension; :class:`InputError` if neither says."""
+    if given is not None:
+        return given
+    fmt = _SUFFIXES.get(Path(path).suffix.lower())
+    if fmt is None:
+        raise InputError(f"{path}: cannot tell the output format from the extension; "
+                         f"use .csv or .parquet, or --format {'|'.join(FORMATS)}")
+    return fmt
+
+
+class TableWriter:
+    """Streams tables of one schema to a CSV or Parquet file, chunk by chunk.
+
+    CSV: a header row, then the rows; floats in the shortest form that reads back to
+    the same double; text quoted only where it must be.  Parquet: the same columns
+    and types (``pick`` dictionary-encoded).  Use :func:`staged_file` around it so
+    that a failed run leaves no file.
+    """
+
+    def __init__(self, path: str | Path, fmt: str):
+        if fmt not in FORMATS:
+            raise InputError(f"format {fmt!r}; valid: {', '.join(FORMATS)}")
+        self.path, self.fmt = Path(path), fmt
+        self._writer = None
+
+    def write(self, columns: Mapping[str, pa.Array]) -> None:
+        table = pa.table(dict(columns))
+        if self._writer is None:
+            self._open(table)
+        self._writer.write_table(table.cast(self._schema) if table.schema != self._schema else table)
+
+    def _open(self, table: pa.Table) -> None:
+        self._schema = table.schema
+        if self.fmt == "parquet":
+            self._writer = pq.ParquetWriter(self.path, table.schema)
+            return
+        text = [table[name] for name in table.column_names
+                if pa.types.is_string(table[name].type) or pa.types.is_dictionary(table[name].type)]
+        quote = any(_STRUCTURAL.search(str(v)) for column in text for v in _distinct(column)) or any(
+            _STRUCTURAL.search(name) for name in table.column_names)
+        with open(self.path, "w", newline="", encoding="utf-8") as f:
+            csv.writer(f, lineterminator="\n").writerow(table.column_names)
+        self._file = open(self.path, "ab")
+        self._writer = pacsv.CSVWriter(self._file, table.schema, write_options=pacsv.WriteOptions(
+            include_header=False, quoting_style="needed" if quote else "none"))
+
+    def close(self) -> None:
+        if self._writer is not None:
+            self._writer.close()
+            if self.fmt == "csv":
+                self._file.close()
+
+    def __enter__(self) -> TableWriter:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def _distinct(column: pa.ChunkedArray) -> list:
+    chunk = column.combine_chunks()
+    if pa.types.is_dictionary(chunk.type):
+        return chunk.dictionary.to_pylist()
+    return pc.unique(chunk).to_pylist()
+
+
+def write_table(path: str | Path, fmt: str, columns: Mapping[str, pa.Array]) -> None:
+    """Write one table to ``path`` atomically (staged)."""
+    with staged_file(path) as tmp, TableWriter(tmp, fmt) as writer:
+        writer.write(columns)
 
 
 @contextlib.contextmanager
@@ -171,9 +257,22 @@ def staged_directory(path: str | Path) -> Iterator[Path]:
         shutil.rmtree(tmp, ignore_errors=True)
 
 
-def write_csv(path: str | Path, header: Sequence[str], columns: Sequence[Sequence[str]]) -> None:
-    """Write text columns as a CSV with a header row (to ``path`` directly; wrap in :func:`staged_file`)."""
-    with open(path, "w", newline="", encoding="utf-8") as f:
-        writer = csv.writer(f, lineterminator="\n")
-        writer.writerow(header)
-        writer.writerows(zip(*columns))
+def picks_table(machine: Machine) -> dict[str, pa.Array]:
+    """Every pick of ``machine``: name, tip ``r1_x, r1_y, r1_z`` (mm, head frame), ``radius`` from the head axis
+    (mm), ``angle`` about it (rad, from x towards y) and unit ``axis_x, axis_y, axis_z`` (head frame)."""
+    r1, axes = machine.r1, machine.axes
+    return {
+        "pick": pa.array(machine.pick_names),
+        **{f"r1_{c}": pa.array(r1[:, k]) for k, c in enumerate("xyz")},
+        "radius": pa.array(np.hypot(r1[:, 0], r1[:, 1])),
+        "angle": pa.array(np.arctan2(r1[:, 1], r1[:, 0])),
+        **{f"axis_{c}": pa.array(axes[:, k]) for k, c in enumerate("xyz")},
+    }
+
+
+def pick_extremes_table(machine: Machine, summary: RunSummary) -> dict[str, pa.Array]:
+    """Per pick over a run: ``speed_min, speed_max`` (|v|, mm/s), ``t_speed_max`` (s), ``accel_max`` (|a|, mm/s^2),
+    ``t_accel_max`` (s)."""
+    return {"pick": pa.array(machine.pick_names),
+            **{k: pa.array(getattr(summary, k)) for k in
+               ("speed_min", "speed_max", "t_speed_max", "accel_max", "t_accel_max")}}

@@ -189,6 +189,10 @@ class Machine:
 
 #: What the preset file cannot say in its keys: why its values are what they are.
 PRESET_ASSUMPTIONS = {
+    "transverse-72": (
+        "Geometry of paper-2016 (the sign reconstruction and the assumed rho = 1500 mm below apply); the "
+        "72-pick head layout is illustrative, not from the paper.",
+    ),
     "paper-2016": (
         "Geometry of Bai, Ma, Ge (2016), section 8. The printed text lost its minus signs; with all values "
         "positive l_Y0 = 2096 mm cannot be assembled (l_Y would range over [288, 1308] mm). Reconstruction "
@@ -218,7 +222,8 @@ def machine_from_file_data(data: dict, source: str, preset: str | None = None) -
         if name in seen:
             raise InputError(f"{source}: picks: duplicate pick name {name!r} (pick {i + 1}); names must be unique")
         seen.add(name)
-    assumptions = list(PRESET_ASSUMPTIONS.get(preset, ()))
+    assumptions = [a for key in ((preset, "paper-2016") if preset == "transverse-72" else (preset,))
+                   for a in PRESET_ASSUMPTIONS.get(key, ())]
     if "theta2_guess" not in data["geometry"]:
         assumptions.append("theta2_guess not given: 0 rad is used to select the assembly branch.")
     if head is not None and "tilt" not in data["cutting_head"] and "skew" not in data["cutting_head"]:
@@ -246,6 +251,10 @@ def load_machine(spec: str | Path) -> Machine:
     machine = machine_from_file_data(data, source, preset=str(spec) if is_preset else None)
     check_branch(machine.geometry, source)
     return machine
+
+
+#: machine show lists at most this many picks one by one.
+LIST_MAX_PICKS = 12
 
 
 def _vec(v) -> str:
@@ -281,7 +290,18 @@ def describe_machine(machine: Machine) -> str:
     radius = np.hypot(machine.r1[:, 0], machine.r1[:, 1])
     lines.append(f"picks: {machine.n_picks}  (radius about the head axis {radius.min():g} .. {radius.max():g} mm, "
                  f"axial z {machine.r1[:, 2].min():g} .. {machine.r1[:, 2].max():g} mm)")
-    lines += [f"  {name}: r1 = {_vec(r)}" for name, r in zip(machine.pick_names, machine.r1)]
+    if machine.head is not None:
+        h = machine.head
+        lines.append(f"  cutting head: {h.starts} lines x {h.picks_per_line} picks"
+                     f"{' x 2 heads (mirrored)' if h.mirror else ''}, lead {h.lead:g} mm/turn, phase {h.phase:g} rad, "
+                     f"axial {h.axial[0]:g} .. {h.axial[1]:g} mm, tilt {h.tilt:g} rad, skew {h.skew:g} rad")
+        lines += [f"    {s.shape} z = [{s.z0:g}, {s.z1:g}] mm: " + (
+            f"radius {s.r0:g} -> {s.r1:g}" if s.shape == "cone" else
+            f"radius {s.r0:g}" + (f", centre z = {s.center:g}" if s.shape == "sphere" else "")) for s in h.sections]
+    listed = machine.pick_names[:LIST_MAX_PICKS]
+    lines += [f"  {name}: r1 = {_vec(r)}" for name, r in zip(listed, machine.r1)]
+    if machine.n_picks > LIST_MAX_PICKS:
+        lines.append(f"  ... and {machine.n_picks - LIST_MAX_PICKS} more (--picks-csv FILE lists them all)")
     lines.append("assumptions")
     lines += [f"  - {a}" for a in machine.assumptions] or ["  - none beyond MODEL.md"]
     return "\n".join(lines)

@@ -86,3 +86,54 @@ def simulate(machine: Machine, scenario: Scenario, *, t: np.ndarray | None = Non
     t = scenario.time_grid() if t is None else np.asarray(t, dtype=float)
     return next(iter_chunks(machine, scenario, t=t, chunk_states=max(t.size, 1), solver=solver, threads=threads,
                             backend=backend))
+
+
+@dataclass(frozen=True)
+class RunSummary:
+    """Extremes of a run, built chunk by chunk with :meth:`of` and :meth:`merge`.
+
+    ``theta2``, ``theta4``: (min, max) rad.  Per pick, ``(n_picks,)``: ``speed_min``,
+    ``speed_max`` (tip speed |v|, the cutting speed, mm/s) and ``t_speed_max`` (s);
+    ``accel_max`` (|a|, mm/s^2) and ``t_accel_max`` (s).
+    """
+
+    n_states: int
+    t: tuple[float, float]
+    theta2: tuple[float, float]
+    theta4: tuple[float, float]
+    speed_min: np.ndarray
+    speed_max: np.ndarray
+    t_speed_max: np.ndarray
+    accel_max: np.ndarray
+    t_accel_max: np.ndarray
+
+    @classmethod
+    def of(cls, run: Simulation) -> RunSummary:
+        res, t = run.result, run.t
+        speed = res["speed"]
+        accel = np.linalg.norm(res.picks.acceleration, axis=-1)
+        i_v, i_a = np.argmax(speed, axis=0), np.argmax(accel, axis=0)
+        cols = np.arange(speed.shape[1])
+        return cls(t.size, (float(t[0]), float(t[-1])), _range(res["theta2"]), _range(res["theta4"]),
+                   speed.min(axis=0), speed[i_v, cols], t[i_v], accel[i_a, cols], t[i_a])
+
+    def merge(self, later: RunSummary) -> RunSummary:
+        """This summary followed by that of a later chunk of the same run."""
+        v, a = later.speed_max > self.speed_max, later.accel_max > self.accel_max
+        return RunSummary(
+            self.n_states + later.n_states, (self.t[0], later.t[1]),
+            (min(self.theta2[0], later.theta2[0]), max(self.theta2[1], later.theta2[1])),
+            (min(self.theta4[0], later.theta4[0]), max(self.theta4[1], later.theta4[1])),
+            np.minimum(self.speed_min, later.speed_min), np.where(v, later.speed_max, self.speed_max),
+            np.where(v, later.t_speed_max, self.t_speed_max), np.where(a, later.accel_max, self.accel_max),
+            np.where(a, later.t_accel_max, self.t_accel_max))
+
+
+def _range(a: np.ndarray) -> tuple[float, float]:
+    return float(a.min()), float(a.max())
+
+
+def decimated_times(t: np.ndarray, max_states: int) -> np.ndarray:
+    """Every k-th time of ``t`` (and the last), k the smallest step that keeps at most ``max_states``."""
+    k = max(1, -(-t.size // max_states))
+    return t[::k] if (t.size - 1) % k == 0 else np.append(t[::k], t[-1])

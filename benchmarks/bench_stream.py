@@ -1,0 +1,82 @@
+"""Peak memory and time of a long streamed run written to disk by the CLI.
+
+    python benchmarks/bench_stream.py [--minutes 10] [--rate 1000] [--format parquet] [--keep DIR]
+
+Runs ``roadheader simulate`` in a child process on the transverse-72 preset
+re-laced to 64 picks (2 heads x 4 lines x 8 picks), for the given duration at
+the given sampling rate (Hz), without figures, and prints its wall time, peak
+resident memory (from the kernel's accounting of the child) and output size.
+The output is deleted afterwards unless --keep is given.
+"""
+
+import argparse
+import resource
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from importlib import resources
+from pathlib import Path
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--minutes", type=float, default=10.0)
+    ap.add_argument("--rate", type=float, default=1000.0, help="samples per second")
+    ap.add_argument("--format", default="parquet", choices=["csv", "parquet"])
+    ap.add_argument("--keep", type=Path, default=None, help="keep the output in this directory")
+    args = ap.parse_args()
+    work = Path(tempfile.mkdtemp(prefix="rh-bench-"))
+    machine = work / "m64.toml"
+    text = (resources.files("roadheader") / "presets" / "transverse-72.machine.toml").read_text()
+    machine.write_text(text.replace("starts = 3", "starts = 4").replace("picks_per_line = 12", "picks_per_line = 8")
+                       .replace('name = "transverse-72"', 'name = "transverse-64"'))
+    duration = args.minutes * 60
+    scenario = work / "long.toml"
+    scenario.write_text(f"""
+name = "long"
+duration = {duration}
+dt = {1 / args.rate}
+[actuators.H]
+profile = "trapezoid"
+start = 0.0
+end = 1125.0
+t_accel = {duration / 4}
+t_cruise = {duration / 2}
+t_decel = {duration / 4}
+[actuators.l_Y]
+profile = "trapezoid"
+start = 2096.0
+end = 2246.0
+t_accel = {duration / 4}
+t_cruise = {duration / 2}
+t_decel = {duration / 4}
+[actuators.l_S]
+profile = "hold"
+value = 1538.0
+[actuators.theta3]
+profile = "constant-rate"
+rate = 2.1
+""")
+    out = args.keep or work / "out"
+    cmd = [sys.executable, "-m", "roadheader", "simulate", "-m", str(machine), "-s", str(scenario),
+           "--out", str(out), "--format", args.format, "--no-figures"]
+    start = time.perf_counter()
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    wall = time.perf_counter() - start
+    if proc.returncode != 0:
+        sys.exit(proc.stderr)
+    peak_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+    size = sum(p.stat().st_size for p in Path(out).iterdir())
+    states = int(duration * args.rate) + 1
+    print(f"run: {args.minutes:g} min at {args.rate:g} Hz = {states} states x 64 picks = {states * 64} rows, "
+          f"{args.format}, no figures")
+    print(f"  wall time {wall:.1f} s ({states * 64 / wall / 1e6:.2f} M rows/s), peak memory {peak_mb:.0f} MB, "
+          f"output {size / 1e9:.2f} GB")
+    print("  " + proc.stdout.splitlines()[1].strip())
+    shutil.rmtree(work, ignore_errors=True)
+
+
+if __name__ == "__main__":
+    main()
