@@ -306,6 +306,11 @@ def test_fk_parquet_and_format_errors(capsys, tmp_path):
     table = pq.read_table(out)
     assert table.column_names[:5] == ["note", "H", "l_Y", "l_S", "pick"]
     assert table["note"].to_pylist() == ["first", "second"] and table["l_Y"].to_pylist() == [2100.0, 2150.0]
+    assert run(capsys, "fk", "--machine", "paper-2016", "--states", str(states), "--out", str(tmp_path / "s.csv"),
+               "--with-speed")[0] == 0
+    header, rows = read(tmp_path / "s.csv")
+    res = rh.forward(rh.load_machine("paper-2016"), {"H": [0.0, 10.0], "l_Y": [2100.0, 2150.0], "l_S": [1538.0, 1600.0]})
+    assert header[-1] == "speed" and float(rows[1][-1]) == float(res["speed"][1, 0])
     code, _, err = run(capsys, "fk", "--machine", "paper-2016", "--states", str(states), "--out", str(tmp_path / "o.dat"))
     assert_clean_error(code, err, "o.dat", "cannot tell the output format", "--format")
     assert run(capsys, "fk", "--machine", "paper-2016", "--states", str(states), "--out", str(tmp_path / "o.dat"),

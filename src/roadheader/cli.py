@@ -66,6 +66,8 @@ class _Quiet:
         pass
 
 
+speed_option = click.option("--with-speed", is_flag=True,
+                            help="Add a column 'speed': the tip speed |v| (mm/s), the cutting speed.")
 threads_option = click.option("--threads", type=click.IntRange(1), default=os.cpu_count() or 1, show_default=True,
                               help="Threads for the compiled kernel.")
 
@@ -83,8 +85,9 @@ threads_option = click.option("--threads", type=click.IntRange(1), default=os.cp
 @click.option("--figures/--no-figures", default=True, show_default=True, help="Draw the figures.")
 @solver_option
 @threads_option
+@speed_option
 def simulate_cmd(machine_spec: str, scenario_spec: str, out_dir: Path, fmt: str, dt: float | None, figures: bool,
-                 solver: str, threads: int) -> None:
+                 solver: str, threads: int, with_speed: bool) -> None:
     """Run a scenario: DIR/results.csv (or .parquet), DIR/pick_extremes.csv and figures after the paper's Figs. 4-7."""
     machine, scenario = load_machine(machine_spec), load_scenario(scenario_spec)
     if dt is not None:
@@ -92,13 +95,14 @@ def simulate_cmd(machine_spec: str, scenario_spec: str, out_dir: Path, fmt: str,
     t = scenario.time_grid()
     n, p = t.size, machine.n_picks
     chunk = max(1, ROWS_PER_CHUNK // p)
+    extra = ("speed",) if with_speed else ()
     start = time.perf_counter()
     summary = None
     with staged_directory(out_dir) as tmp:
         with TableWriter(tmp / f"results.{fmt}", fmt) as writer, \
                 _progress(n, "simulating", show=n * p > PROGRESS_MIN_ROWS) as bar:
             for part in iter_chunks(machine, scenario, t=t, chunk_states=chunk, solver=solver, threads=threads):
-                writer.write(result_table({"t": part.t, **part.actuators}, part.result))
+                writer.write(result_table({"t": part.t, **part.actuators}, part.result, extra))
                 this = RunSummary.of(part)
                 summary = this if summary is None else summary.merge(this)
                 bar.update(part.t.size)
@@ -136,8 +140,9 @@ def simulate_cmd(machine_spec: str, scenario_spec: str, out_dir: Path, fmt: str,
               help="Rows with bad values get NaN in their dependent columns instead of failing the run.")
 @solver_option
 @threads_option
+@speed_option
 def fk_cmd(machine_spec: str, states_path: Path, out_path: Path, fmt: str | None, keep_going: bool, solver: str,
-           threads: int) -> None:
+           threads: int, with_speed: bool) -> None:
     """Forward kinematics of logged or planned actuator states: one output row per (state, pick)."""
     fmt = output_format(out_path, fmt)
     machine = load_machine(machine_spec)
@@ -158,7 +163,7 @@ def fk_cmd(machine_spec: str, states_path: Path, out_path: Path, fmt: str | None
     inputs = {name: (table.states[name] if fmt == "parquet" and name in table.states
                      else [row[k] for row in table.cells]) for k, name in enumerate(table.header)}
     try:
-        columns = result_table(inputs, res)
+        columns = result_table(inputs, res, ("speed",) if with_speed else ())
     except InputError as exc:
         raise InputError(f"{states_path}: line 1: {exc}") from None
     write_table(out_path, fmt, columns)

@@ -109,13 +109,14 @@ def _is_float(text: str) -> bool:
     return True
 
 
-def result_table(inputs: Mapping[str, Sequence], result: ForwardResult) -> dict[str, pa.Array]:
+def result_table(inputs: Mapping[str, Sequence], result: ForwardResult, extra: Sequence[str] = ()) -> dict[str, pa.Array]:
     """The output rows of ``fk``/``simulate`` as columns: one row per (state, pick), state-major, picks in machine order.
 
     ``inputs`` maps each input column to its n_states values (floats, or text kept
     verbatim).  The columns are the inputs, then ``pick`` and the
     :data:`~roadheader.kinematics.OUTPUT_NAMES` (less the slew names given as
-    inputs, which are the same quantity).  An extra input column named like an
+    inputs, which are the same quantity), then the ``extra`` result quantities
+    (e.g. ``"speed"``, the tip speed |v|).  An extra input column named like an
     output is an :class:`InputError`.
     """
     n_picks = len(result.pick_names)
@@ -128,7 +129,7 @@ def result_table(inputs: Mapping[str, Sequence], result: ForwardResult) -> dict[
         else:  # text, kept verbatim
             rows = pa.array(np.repeat(np.arange(n_states), n_picks)) if rows is None else rows
             table[name] = pa.array(values, type=pa.string()).take(rows)
-    derived = ["pick"] + [name for name in OUTPUT_NAMES if not (name in inputs and name in STATE_NAMES)]
+    derived = ["pick"] + [name for name in OUTPUT_NAMES if not (name in inputs and name in STATE_NAMES)] + list(extra)
     for name in derived:
         if name in table:
             raise InputError(
