@@ -121,4 +121,30 @@ class ConstantRate:
                 np.full(tau.shape, float(self.accel)))
 
 
-Profile = Trapezoid | ConstantRate
+@dataclass(frozen=True)
+class MoveSequence:
+    """Rest-to-rest moves one after another: ``moves`` in time order, each starting where the last ended.
+
+    Before the first move the actuator holds ``moves[0].start``; between and after moves it holds.
+    Used for planned setpoints (:mod:`~roadheader.plan`).
+    """
+
+    moves: tuple[Trapezoid, ...]
+
+    def __post_init__(self):
+        for a, b in zip(self.moves, self.moves[1:]):
+            if b.t_start < a.t_start + a.duration - 1e-9 or not np.isclose(b.start, a.end, rtol=1e-12, atol=1e-9):
+                raise ProfileError(f"moves must follow each other: one ends at t = {a.t_start + a.duration:g} s at "
+                                   f"{a.end:g}, the next starts at t = {b.t_start:g} s at {b.start:g}")
+
+    def evaluate(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        t = np.asarray(t, dtype=float)
+        x, v, a = self.moves[0].evaluate(t)
+        for move in self.moves[1:]:
+            later = t >= move.t_start  # each move holds its end, so the later move takes over from its start
+            mx, mv, ma = move.evaluate(t)
+            x, v, a = np.where(later, mx, x), np.where(later, mv, v), np.where(later, ma, a)
+        return x, v, a
+
+
+Profile = Trapezoid | ConstantRate | MoveSequence
