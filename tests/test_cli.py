@@ -334,3 +334,52 @@ def test_machine_show_picks_csv_and_figures(capsys, tmp_path):
     assert header == ["pick", "r1_x", "r1_y", "r1_z", "radius", "angle", "axis_x", "axis_y", "axis_z"]
     assert len(rows) == 72 and rows[0][0] == "L1-P01-right" and rows[-1][0] == "L3-P12-left"
     assert sorted(p.name for p in (tmp_path / "fig").iterdir()) == ["head_3d.png", "head_layout.png"]
+
+
+# ---------------------------------------------------------------- ik, coverage, plan
+
+def test_ik_chains_into_fk(capsys, tmp_path):
+    targets = write_states(tmp_path, "t,x,y,z,vx,vy,vz\n0,4300,1800,-900,20,-15,30\n1,4400,1700,-800,0,0,0\n",
+                           name="targets.csv")
+    ik_out = tmp_path / "ik.csv"
+    code, _, err = run(capsys, "ik", "--machine", "transverse-72", "--targets", str(targets), "--out", str(ik_out))
+    assert code == 0, err
+    header, rows = read(ik_out)
+    assert header[:4] == ["t", "target_x", "target_y", "target_z"] and "H" in header and header[-1] == "cond"
+    fk_out = tmp_path / "fk.csv"
+    o3 = tmp_path / "o3.toml"  # the sample machine with its one pick at O3
+    o3.write_text(MACHINE.replace('name = "a"\nr1 = [79.0, 591.0, 515.0]', 'name = "O3"\nr1 = [0.0, 0.0, 0.0]\naxis = [1.0, 0.0, 0.0]')
+                  .split("[[picks]]\nr1 = [0.0, 600.0, -515.0]")[0])
+    assert run(capsys, "fk", "--machine", str(o3), "--states", str(ik_out), "--out", str(fk_out))[0] == 0
+    fh, frows = read(fk_out)
+    got = np.array([[float(r[fh.index(k)]) for k in ("x", "y", "z", "vx", "vy", "vz")] for r in frows])
+    np.testing.assert_allclose(got, [[4300, 1800, -900, 20, -15, 30], [4400, 1700, -800, 0, 0, 0]], atol=1e-8)
+
+
+def test_ik_unreachable_target(capsys, tmp_path):
+    targets = write_states(tmp_path, "x,y,z\n4300,1800,-900\n9000,0,0\n", name="targets.csv")
+    code, _, err = run(capsys, "ik", "--machine", "transverse-72", "--targets", str(targets),
+                       "--out", str(tmp_path / "o.csv"))
+    assert_clean_error(code, err, "row 2 (line 3)", "limits.l_S", "nearest reachable point")
+    assert not (tmp_path / "o.csv").exists()
+    targets = write_states(tmp_path, "x,y\n1,2\n", name="t2.csv")
+    code, _, err = run(capsys, "ik", "--machine", "transverse-72", "--targets", str(targets),
+                       "--out", str(tmp_path / "o.csv"))
+    assert_clean_error(code, err, "missing required column(s) z")
+
+
+def test_coverage_and_plan_commands(capsys, tmp_path):
+    code, out, err = run(capsys, "coverage", "-m", "transverse-72", "--section", "rect-4.5x3.5", "--out", str(tmp_path / "c"))
+    assert code == 0, err
+    assert "covers 100.000%" in out
+    assert sorted(p.name for p in (tmp_path / "c").iterdir()) == ["coverage.csv", "coverage_face.png", "coverage_side.png"]
+    code, out, err = run(capsys, "plan", "-m", "transverse-72", "--section", "rect-4.5x3.5", "--out", str(tmp_path / "p"))
+    assert code == 0, err
+    assert "cutting time" in out and "bound by" in out
+    names = {p.name for p in (tmp_path / "p").iterdir()}
+    assert {"setpoints.csv", "waypoints.csv", "results.csv", "plan_face.png", "coverage.csv"} <= names
+    assert run(capsys, "fk", "-m", "transverse-72", "--states", str(tmp_path / "p" / "setpoints.csv"),
+               "--out", str(tmp_path / "fk.parquet"))[0] == 0
+    code, _, err = run(capsys, "plan", "-m", "paper-2016", "--section", "rect-4.5x3.5", "--out", str(tmp_path / "q"))
+    assert_clean_error(code, err, "planning needs the actuator strokes", "[limits]")
+    assert not (tmp_path / "q").exists()

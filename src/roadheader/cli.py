@@ -15,19 +15,26 @@ from pathlib import Path
 
 import click
 import numpy as np
+import pyarrow as pa
 
 from . import __version__
 from .errors import InputError, RoadheaderError, RowError
+from .ik import COND_WARN, inverse, pick_point
 from .io import (
-    FORMATS, TableWriter, output_format, pick_extremes_table, picks_table, read_states_csv, result_table,
-    staged_directory, write_table,
+    FORMATS, TableWriter, output_format, pick_extremes_table, picks_table, read_states_csv, read_table_csv,
+    result_table, staged_directory, write_table,
 )
 from .kinematics import forward
 from .loop import SOLVERS
 from .machine import describe_machine, load_machine
-from .plots import save_head_figures, save_run_figures
+from .plan import plan_coverage, plan_section
+from .plots import figure_face_view, figure_side_view, save_head_figures, save_run_figures
 from .scenario import load_scenario
-from .simulation import RunSummary, decimated_times, iter_chunks, simulate
+from .section import load_section
+from .simulation import RunSummary, actuator_states, decimated_times, iter_chunks, simulate
+from .workspace import envelope, head_centre_reach, section_coverage, side_view
+
+TARGET_NAMES = ("x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az")
 
 PRESET = "paper-2016"
 #: Output rows per chunk of a streamed run (states x picks); bounds memory whatever the duration.
@@ -92,41 +99,52 @@ def simulate_cmd(machine_spec: str, scenario_spec: str, out_dir: Path, fmt: str,
     machine, scenario = load_machine(machine_spec), load_scenario(scenario_spec)
     if dt is not None:
         scenario = dataclasses.replace(scenario, dt=dt)
+    extra = ("speed",) if with_speed else ()
+    with staged_directory(out_dir) as tmp:
+        summary, elapsed, written = _write_run(tmp, machine, scenario, fmt, solver, threads, extra, figures)
+    _print_run(machine, scenario, summary, elapsed, solver, threads)
+    click.echo(f"  wrote {out_dir / f'results.{fmt}'}, {out_dir / 'pick_extremes.csv'}"
+               + (f" and {len(written)} figures" if written else ""))
+    for note in scenario.notes + machine.assumptions:
+        click.echo(f"note: {note}")
+
+
+def _write_run(tmp: Path, machine, scenario, fmt: str, solver: str, threads: int, extra=(), figures: bool = True):
+    """Stream a run into ``tmp``: results, pick extremes and (optionally) the run figures."""
     t = scenario.time_grid()
     n, p = t.size, machine.n_picks
     chunk = max(1, ROWS_PER_CHUNK // p)
-    extra = ("speed",) if with_speed else ()
     start = time.perf_counter()
     summary = None
-    with staged_directory(out_dir) as tmp:
-        with TableWriter(tmp / f"results.{fmt}", fmt) as writer, \
-                _progress(n, "simulating", show=n * p > PROGRESS_MIN_ROWS) as bar:
-            for part in iter_chunks(machine, scenario, t=t, chunk_states=chunk, solver=solver, threads=threads):
-                writer.write(result_table({"t": part.t, **part.actuators}, part.result, extra))
-                this = RunSummary.of(part)
-                summary = this if summary is None else summary.merge(this)
-                bar.update(part.t.size)
-        elapsed = time.perf_counter() - start
-        with TableWriter(tmp / "pick_extremes.csv", "csv") as writer:
-            writer.write(pick_extremes_table(machine, summary))
-        written = []
-        if figures:
-            shown = simulate(machine, scenario, t=decimated_times(t, PLOT_MAX_STATES), solver=solver, threads=threads)
-            written = save_run_figures(shown.t, shown.result, tmp, decimated=shown.t.size < n)
+    with TableWriter(tmp / f"results.{fmt}", fmt) as writer, \
+            _progress(n, "simulating", show=n * p > PROGRESS_MIN_ROWS) as bar:
+        for part in iter_chunks(machine, scenario, t=t, chunk_states=chunk, solver=solver, threads=threads):
+            writer.write(result_table({"t": part.t, **part.actuators}, part.result, extra))
+            this = RunSummary.of(part)
+            summary = this if summary is None else summary.merge(this)
+            bar.update(part.t.size)
+    elapsed = time.perf_counter() - start
+    with TableWriter(tmp / "pick_extremes.csv", "csv") as writer:
+        writer.write(pick_extremes_table(machine, summary))
+    written = []
+    if figures:
+        shown = simulate(machine, scenario, t=decimated_times(t, PLOT_MAX_STATES), solver=solver, threads=threads)
+        written = save_run_figures(shown.t, shown.result, tmp, decimated=shown.t.size < n)
+    return summary, elapsed, written
+
+
+def _print_run(machine, scenario, summary, elapsed: float, solver: str, threads: int) -> None:
+    n, p = summary.n_states, machine.n_picks
     deg = np.degrees
     click.echo(f"machine {machine.name} ({machine.source}); scenario {scenario.name} ({scenario.source})")
-    click.echo(f"  {n} states x {p} pick(s) = {n * p} rows: t = {t[0]:g} .. {t[-1]:g} s, dt = {scenario.dt:g} s, "
-               f"loop solver {solver}, {threads} thread(s), {elapsed:.2f} s")
+    click.echo(f"  {n} states x {p} pick(s) = {n * p} rows: t = {summary.t[0]:g} .. {summary.t[1]:g} s, "
+               f"dt = {scenario.dt:g} s, loop solver {solver}, {threads} thread(s), {elapsed:.2f} s")
     for k in ("theta2", "theta4"):
         lo, hi = getattr(summary, k)
         click.echo(f"  {k}: {deg(lo):.4f} .. {deg(hi):.4f} deg")
     j = int(np.argmax(summary.speed_max))
     click.echo(f"  pick speed |v|: {summary.speed_min.min():.4f} .. {summary.speed_max.max():.4f} mm/s "
                f"(max at pick {machine.pick_names[j]}, t = {summary.t_speed_max[j]:g} s)")
-    click.echo(f"  wrote {out_dir / f'results.{fmt}'}, {out_dir / 'pick_extremes.csv'}"
-               + (f" and {len(written)} figures" if written else ""))
-    for note in scenario.notes + machine.assumptions:
-        click.echo(f"note: {note}")
 
 
 @cli.command("fk")
@@ -167,6 +185,110 @@ def fk_cmd(machine_spec: str, states_path: Path, out_path: Path, fmt: str | None
     except InputError as exc:
         raise InputError(f"{states_path}: line 1: {exc}") from None
     write_table(out_path, fmt, columns)
+
+
+@cli.command("ik")
+@click.option("--machine", "-m", "machine_spec", required=True, help="Machine TOML file or preset.")
+@click.option("--targets", "targets_path", required=True, type=click.Path(path_type=Path),
+              help="CSV with columns x, y, z (mm, inertial frame) and optional vx, vy, vz, ax, ay, az.")
+@click.option("--out", "-o", "out_path", required=True, type=click.Path(path_type=Path), help="Output .csv or .parquet.")
+@click.option("--pick", default=None, help="Drive this pick (at --theta3) to the targets instead of the head centre O3.")
+@click.option("--theta3", type=float, default=0.0, show_default=True, help="Head angle for --pick, rad.")
+@click.option("--keep-going", is_flag=True, help="Unreachable targets give NaN rows instead of failing the run.")
+def ik_cmd(machine_spec: str, targets_path: Path, out_path: Path, pick: str | None, theta3: float,
+           keep_going: bool) -> None:
+    """Inverse kinematics: actuator strokes (and rates) for target points; the output is fk's input."""
+    fmt = output_format(out_path, None)
+    machine = load_machine(machine_spec)
+    table = read_table_csv(targets_path, required=("x", "y", "z"), numeric=TARGET_NAMES)
+    point = pick_point(machine, pick, theta3) if pick is not None else None
+    cols = table.states
+    vel = np.stack([cols[k] for k in ("vx", "vy", "vz")], -1) if "vx" in cols else None
+    acc = np.stack([cols[k] for k in ("ax", "ay", "az")], -1) if "ax" in cols else None
+    try:
+        res = inverse(machine, np.stack([cols["x"], cols["y"], cols["z"]], -1), vel, acc, point=point,
+                      errors="nan" if keep_going else "raise")
+    except RowError as exc:
+        raise exc.relocated(f"{targets_path}: row {exc.index + 1} (line {exc.index + 2}): ", exc.index) from None
+    if res.bad.any():
+        first = min((err for _, err in res.issues), key=lambda err: err.index)
+        _warn(f"{targets_path}: {int(res.bad.sum())} of {len(res.bad)} targets are unreachable; their rows are NaN "
+              f"(first: row {first.index + 1}: {first})")
+    if res.cond[np.isfinite(res.cond)].max(initial=0) > COND_WARN:
+        i = int(np.nanargmax(res.cond))
+        _warn(f"{targets_path}: row {i + 1}: near-singular pose (Jacobian condition number {res.cond[i]:.3g})")
+    # Target columns are carried as target_*, so that the output chains into fk without name clashes.
+    out = {(f"target_{k}" if k in TARGET_NAMES else k): [row[j] for row in table.cells]
+           for j, k in enumerate(table.header)}
+    out.update({k: v for k, v in res.states().items() if k != "theta3" or point is not None})
+    out["cond"] = res.cond
+    write_table(out_path, fmt, {k: pa.array(v) for k, v in out.items()})
+
+
+@cli.command("coverage")
+@click.option("--machine", "-m", "machine_spec", required=True, help="Machine TOML file or preset (with [limits]).")
+@click.option("--section", "section_spec", required=True, help="Section TOML file or preset (rect-4.5x3.5, arch-5x4).")
+@click.option("--out", "-o", "out_dir", required=True, type=click.Path(path_type=Path), help="Directory for figures.")
+def coverage_cmd(machine_spec: str, section_spec: str, out_dir: Path) -> None:
+    """What the machine can cut of a design section from where it stands: face and side views, areas."""
+    machine, section = load_machine(machine_spec), load_section(section_spec)
+    env = envelope(machine, heading=section.heading)
+    cov = section_coverage(machine, section, env)
+    side_env = envelope(machine, view=side_view, heading=section.heading)
+    reach = head_centre_reach(machine, heading=section.heading)
+    side_reach = head_centre_reach(machine, view=side_view, heading=section.heading)
+    with staged_directory(out_dir) as tmp:
+        figure_face_view(cov, f"{machine.name} in {section.name}: face view", reach=reach).savefig(
+            tmp / "coverage_face.png", dpi=120)
+        top = cov.floor + section.outline.bounds[3]
+        figure_side_view(side_env, side_reach, (cov.floor, top), f"{machine.name}: side view").savefig(
+            tmp / "coverage_side.png", dpi=120)
+        write_table(tmp / "coverage.csv", "csv", {k: pa.array([v]) for k, v in cov.summary().items()})
+    _print_coverage(cov, "envelope")
+    click.echo(f"  wrote {out_dir / 'coverage_face.png'}, coverage_side.png, coverage.csv")
+
+
+def _print_coverage(cov, what: str) -> None:
+    s = cov.summary()
+    click.echo(f"  section {s['section_m2']:.3f} m^2 (floor at y = {cov.floor:.1f} mm): the {what} covers "
+               f"{100 * s['covered_fraction']:.3f}%, leaves {s['uncovered_m2']:.4f} m^2 uncut, "
+               f"over-cuts {s['overcut_m2']:.4f} m^2")
+
+
+@cli.command("plan")
+@click.option("--machine", "-m", "machine_spec", required=True, help="Machine TOML file or preset (with [limits]).")
+@click.option("--section", "section_spec", required=True, help="Section TOML file or preset; its [plan] sets options.")
+@click.option("--out", "-o", "out_dir", required=True, type=click.Path(path_type=Path),
+              help="Directory for setpoints.csv, waypoints.csv, the simulated results and the figures.")
+@click.option("--format", "fmt", type=click.Choice(FORMATS), default="csv", show_default=True, help="Results format.")
+@threads_option
+def plan_cmd(machine_spec: str, section_spec: str, out_dir: Path, fmt: str, threads: int) -> None:
+    """Plan the S-shaped sweep that cuts a section, write fk-compatible setpoints, simulate them, report coverage."""
+    machine, section = load_machine(machine_spec), load_section(section_spec)
+    plan = plan_section(machine, section)
+    cut, full = plan_coverage(machine, plan)
+    scenario = plan.scenario
+    with staged_directory(out_dir) as tmp:
+        t = scenario.time_grid()
+        setpoints = {"t": t, **actuator_states(scenario, t)}
+        write_table(tmp / "setpoints.csv", "csv", {k: pa.array(v) for k, v in setpoints.items()})
+        write_table(tmp / "waypoints.csv", "csv", {
+            "u": pa.array(plan.waypoints[:, 0]), "v": pa.array(plan.waypoints[:, 1]), "H": pa.array(plan.H),
+            "l_Y": pa.array(plan.l_Y), "l_S": pa.array(np.full(len(plan.H), plan.l_S))})
+        summary, elapsed, written = _write_run(tmp, machine, scenario, fmt, "closed-form", threads)
+        figure_face_view(cut, f"{machine.name}: plan for {section.name}", path=plan.waypoints,
+                         cut_label="cut by the plan").savefig(tmp / "plan_face.png", dpi=120)
+        write_table(tmp / "coverage.csv", "csv", {k: pa.array([v]) for k, v in cut.summary().items()})
+    reachable = full.covered.area
+    click.echo(f"plan for {section.name} ({section.source}) on {machine.name}: {len(plan.waypoints) // 2} passes, "
+               f"sleeve at l_S = {plan.l_S:g} mm, margin {plan.options.margin:g} mm")
+    click.echo(f"  cutting time {plan.duration:.1f} s; bound by " + ", ".join(
+        f"{k} {v:.1f} s" for k, v in plan.binding().items()))
+    _print_coverage(cut, "plan")
+    click.echo(f"  of the reachable design area ({reachable / 1e6:.3f} m^2) the plan cuts "
+               f"{100 * cut.covered.area / reachable:.3f}%")
+    click.echo(f"  wrote {out_dir}/setpoints.csv (fk input), waypoints.csv, results.{fmt}, pick_extremes.csv, "
+               f"coverage.csv, plan_face.png and {len(written)} run figures")
 
 
 @cli.group("machine")

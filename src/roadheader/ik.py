@@ -247,3 +247,27 @@ def _clamped_point(machine: Machine, point: Point, theta1: float, theta2: float,
 def _fmt(v) -> str:
     return "[" + ", ".join(f"{x:.6g}" for x in v) + "]"
 
+
+
+def face_inverse(machine: Machine, u, v, l_S, heading: float = 0.0, point: Point | None = None):
+    """theta1, theta2 (rad) and l_Y (mm) that put ``point`` (default O3) at face-view ``(u, v)`` (mm) with the
+    sleeve at ``l_S`` (mm): the planner's inverse, where the depth along the tunnel is left free.
+
+    In the boom plane the height fixes theta2: ``(L + c_x) sin theta2 + c_y cos theta2 = v``
+    (``L = l_J + l_S``), the root nearer the boom's zero; then the slew: with
+    ``w_x = l_Z + (L + c_x) cos theta2 - c_y sin theta2``, the tunnel-frame lateral
+    position is ``c_z cos(theta1 + heading) - w_x sin(theta1 + heading) = u``, the root
+    with the head ahead.  Returns arrays; NaN where (u, v) is out of reach.
+    """
+    g = machine.geometry
+    c = (point or head_centre()).offset(machine)
+    u, v, l_S = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (u, v, l_S)))
+    L = g.l_J + l_S
+    with np.errstate(invalid="ignore"):
+        R, psi = np.hypot(L + c[0], c[1]), np.arctan2(c[1], L + c[0])
+        theta2 = np.arcsin(v / R) - psi
+        w_x = g.l_Z + (L + c[0]) * np.cos(theta2) - c[1] * np.sin(theta2)
+        rho, gamma = np.hypot(w_x, c[2]), np.arctan2(w_x, c[2])
+        theta1 = wrap_angle(np.arccos(u / rho) - gamma - heading)
+    l_Y = np.linalg.norm(g.loop.d + apply(Rz(theta2), g.r3), axis=-1)
+    return theta1, wrap_angle(theta2), l_Y

@@ -52,7 +52,14 @@ def _loose(name: str) -> str:
 
 
 def read_states_csv(path: str | Path) -> StateTable:
-    """Read a state CSV (header row; columns in any order; extra columns kept as text).
+    """Read a state CSV for ``fk``: :func:`read_table_csv` with the state names as the numeric columns."""
+    return read_table_csv(path, required=(), numeric=STATE_NAMES)
+
+
+def read_table_csv(path: str | Path, required: Sequence[str], numeric: Sequence[str]) -> StateTable:
+    """Read a CSV (header row; columns in any order; columns not in ``numeric`` kept as text).
+
+    ``numeric`` columns are parsed to float arrays in ``.states``; ``required`` ones must be present.
 
     Raises :class:`InputError` naming the file, and the row (1 = first data row,
     line numbers counted from the header as line 1) and column, for: a missing or
@@ -70,7 +77,7 @@ def read_states_csv(path: str | Path) -> StateTable:
         raise InputError(f"{source}: cannot read as a CSV file: {exc}") from None
     rows = [r for r in rows if any(cell.strip() for cell in r)]
     if not rows:
-        raise InputError(f"{source}: empty file; need a header row naming l_Y, l_S and theta1 or H, then data rows")
+        raise InputError(f"{source}: empty file; need a header row naming the columns, then data rows")
     header = tuple(name.strip() for name in rows[0])
     if "" in header:
         raise InputError(f"{source}: line 1: column {header.index('') + 1} has no name; every column needs one")
@@ -83,9 +90,12 @@ def read_states_csv(path: str | Path) -> StateTable:
     for i, row in enumerate(cells, start=1):
         if len(row) != len(header):
             raise InputError(f"{source}: row {i} (line {i + 1}) has {len(row)} cells; the header has {len(header)}")
+    missing = [k for k in required if k not in header]
+    if missing:
+        raise InputError(f"{source}: line 1: missing required column(s) {', '.join(missing)}; have {', '.join(header)}")
     states = {}
     for col, name in enumerate(header):
-        if name not in STATE_NAMES:
+        if name not in numeric:
             continue
         texts = [row[col].strip() for row in cells]
         try:
@@ -93,10 +103,10 @@ def read_states_csv(path: str | Path) -> StateTable:
         except ValueError:
             i = next(i for i, x in enumerate(texts) if x and not _is_float(x))
             raise InputError(f"{source}: row {i + 1} (line {i + 2}), column {name}: {texts[i]!r} is not a number") from None
-    known = {_loose(n): n for n in STATE_NAMES}
+    known = {_loose(n): n for n in numeric}
     warnings = tuple(
-        f"{source}: column {h!r} is not a state name and is carried through unchanged; did you mean {known[_loose(h)]!r}?"
-        for h in header if h not in STATE_NAMES and _loose(h) in known
+        f"{source}: column {h!r} is not one of the numeric columns and is carried through unchanged; "
+        f"did you mean {known[_loose(h)]!r}?" for h in header if h not in numeric and _loose(h) in known
     )
     return StateTable(source, header, cells, states, warnings)
 

@@ -221,3 +221,73 @@ def save_head_figures(machine: Machine, directory: str | Path, dpi: int = 120) -
         draw(machine).savefig(path, dpi=dpi)
         paths.append(path)
     return paths
+
+
+def _fill(ax, geom, **style) -> None:
+    """Draw a shapely (multi)polygon filled; holes left open."""
+    from matplotlib.patches import PathPatch
+    from matplotlib.path import Path as MPath
+
+    import shapely
+
+    for poly in shapely.get_parts(geom):
+        if poly.geom_type != "Polygon" or poly.is_empty:
+            continue
+        rings = [np.asarray(poly.exterior.coords)] + [np.asarray(r.coords) for r in poly.interiors]
+        verts = np.concatenate(rings)
+        codes = np.concatenate([[MPath.MOVETO] + [MPath.LINETO] * (len(r) - 2) + [MPath.CLOSEPOLY] for r in rings])
+        ax.add_patch(PathPatch(MPath(verts, codes), **style))
+
+
+def figure_face_view(coverage, title: str, reach=None, path: np.ndarray | None = None,
+                     cut_label: str = "head envelope") -> Figure:
+    """Face view (mm; lateral u, + right, and height v): the design outline, what the head cuts, the uncovered
+    part of the section (red) and the over-cut beyond it (orange); optionally where O3 can go and its path."""
+    fig = Figure(figsize=(9, 7))
+    ax = fig.subplots()
+    _fill(ax, coverage.cut, facecolor="#cfe3f5", edgecolor="#4a86c5", lw=0.8, label=cut_label)
+    _fill(ax, coverage.overcut, facecolor="#f5a623", alpha=0.6, edgecolor="none", label="over-cut")
+    _fill(ax, coverage.uncovered, facecolor="#d0021b", edgecolor="#d0021b", lw=0.5, label="uncovered")
+    x, y = coverage.section.exterior.xy
+    ax.plot(x, y, color="k", lw=1.6, label="design outline")
+    if reach is not None:
+        for poly in __import__("shapely").get_parts(reach):
+            rx, ry = poly.exterior.xy
+            ax.plot(rx, ry, color="0.4", lw=0.8, ls=":", label="O3 reach")
+    if path is not None:
+        ax.plot(path[:, 0], path[:, 1], color="#2a7d2a", lw=1.2, ls="--", marker="o", ms=3, label="O3 path")
+    s = coverage.summary()
+    ax.set_title(f"{title}\ncovered {100 * s['covered_fraction']:.2f}% of {s['section_m2']:.2f} m^2, "
+                 f"uncovered {s['uncovered_m2']:.3f} m^2, over-cut {s['overcut_m2']:.3f} m^2")
+    ax.set_aspect("equal")
+    ax.autoscale_view()
+    ax.set_xlabel("lateral u (mm, + right)")
+    ax.set_ylabel("height v (mm, machine frame)")
+    handles, labels = ax.get_legend_handles_labels()
+    unique = dict(zip(labels, handles))
+    ax.legend(unique.values(), unique.keys(), fontsize="small", loc="upper right")
+    ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    return fig
+
+
+def figure_side_view(side_envelope, side_reach, section_height: tuple[float, float], title: str) -> Figure:
+    """Side view (mm; x forward along the tunnel, y up): what the head sweeps and where O3 can go, with the
+    section's floor and roof."""
+    fig = Figure(figsize=(9, 5))
+    ax = fig.subplots()
+    _fill(ax, side_envelope, facecolor="#cfe3f5", edgecolor="#4a86c5", lw=0.8, label="head envelope")
+    _fill(ax, side_reach, facecolor="none", edgecolor="0.3", lw=0.8, ls=":", label="O3 reach")
+    for h, name in zip(section_height, ("floor", "roof")):
+        ax.axhline(h, color="k", lw=1.2)
+        ax.annotate(name, (ax.get_xlim()[0], h), fontsize=8, va="bottom")
+    ax.plot([0], [0], "k+", ms=10, label="O1 (slew axis)")
+    ax.set_aspect("equal")
+    ax.autoscale_view()
+    ax.set_xlabel("x (mm, forward)")
+    ax.set_ylabel("y (mm, up)")
+    ax.legend(fontsize="small")
+    ax.grid(True, alpha=0.3)
+    ax.set_title(title)
+    fig.tight_layout()
+    return fig
