@@ -277,7 +277,7 @@ def plan_cmd(machine_spec: str, section_spec: str, out_dir: Path, fmt: str, thre
             "l_Y": pa.array(plan.l_Y), "l_S": pa.array(np.full(len(plan.H), plan.l_S))})
         summary, elapsed, written = _write_run(tmp, machine, scenario, fmt, "closed-form", threads)
         figure_face_view(cut, f"{machine.name}: plan for {section.name}", path=plan.waypoints,
-                         cut_label="cut by the plan").savefig(tmp / "plan_face.png", dpi=120)
+                         cut_label="cut by the plan", beyond_label="over-cut").savefig(tmp / "plan_face.png", dpi=120)
         write_table(tmp / "coverage.csv", "csv", {k: pa.array([v]) for k, v in cut.summary().items()})
     reachable = full.covered.area
     click.echo(f"plan for {section.name} ({section.source}) on {machine.name}: {len(plan.waypoints) // 2} passes, "

@@ -240,13 +240,13 @@ def _fill(ax, geom, **style) -> None:
 
 
 def figure_face_view(coverage, title: str, reach=None, path: np.ndarray | None = None,
-                     cut_label: str = "head envelope") -> Figure:
+                     cut_label: str = "head envelope", beyond_label: str = "reachable beyond the outline") -> Figure:
     """Face view (mm; lateral u, + right, and height v): the design outline, what the head cuts, the uncovered
     part of the section (red) and the over-cut beyond it (orange); optionally where O3 can go and its path."""
     fig = Figure(figsize=(9, 7))
     ax = fig.subplots()
     _fill(ax, coverage.cut, facecolor="#cfe3f5", edgecolor="#4a86c5", lw=0.8, label=cut_label)
-    _fill(ax, coverage.overcut, facecolor="#f5a623", alpha=0.6, edgecolor="none", label="over-cut")
+    _fill(ax, coverage.overcut, facecolor="#f5a623", alpha=0.35, edgecolor="none", label=beyond_label)
     _fill(ax, coverage.uncovered, facecolor="#d0021b", edgecolor="#d0021b", lw=0.5, label="uncovered")
     x, y = coverage.section.exterior.xy
     ax.plot(x, y, color="k", lw=1.6, label="design outline")
@@ -286,7 +286,7 @@ def figure_side_view(side_envelope, side_reach, section_height: tuple[float, flo
     ax.autoscale_view()
     ax.set_xlabel("x (mm, forward)")
     ax.set_ylabel("y (mm, up)")
-    ax.legend(fontsize="small")
+    ax.legend(fontsize="small", loc="upper right")
     ax.grid(True, alpha=0.3)
     ax.set_title(title)
     fig.tight_layout()
