@@ -1,7 +1,6 @@
 """The command line end to end: simulate, fk, machine show, and every bad input (one line, status 2, no output)."""
 
 import csv
-import os
 import subprocess
 import sys
 

@@ -28,7 +28,7 @@ from hypothesis import strategies as st
 
 import roadheader as rh
 import roadheader.verification as ver
-from roadheader.verification import CHECKED, analytic_rates, convergence
+from roadheader.verification import CHECKED, convergence
 from strategies import machines, states
 
 H0 = 0.01          # s, the coarsest step

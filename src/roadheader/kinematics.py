@@ -32,7 +32,7 @@ from .errors import InputError, LimitError, NonFiniteError, flag_rows
 from .loop import LoopState, Solver, b1_ratio, singular_error, solve_loop, unreachable_error
 from .machine import Machine
 from .picks import PickMotion, pick_motion
-from .rotations import as_float, wrap_angle
+from .rotations import wrap_angle
 
 SLEW_ANGLE = ("theta1", "omega1", "alpha1")
 SLEW_RACK = ("H", "H_dot", "H_ddot")
@@ -46,14 +46,6 @@ OUTPUT_NAMES = (
     "theta1", "omega1", "alpha1", "theta2", "omega2", "alpha2", "theta4", "omega4", "alpha4",
     "x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az",
 )
-UNITS = {
-    "t": "s", "H": "mm", "H_dot": "mm/s", "H_ddot": "mm/s^2",
-    "l_Y": "mm", "l_Y_dot": "mm/s", "l_Y_ddot": "mm/s^2", "l_S": "mm", "l_S_dot": "mm/s", "l_S_ddot": "mm/s^2",
-    **{f"theta{k}": "rad" for k in "1234"}, **{f"omega{k}": "rad/s" for k in "1234"},
-    **{f"alpha{k}": "rad/s^2" for k in "1234"},
-    "x": "mm", "y": "mm", "z": "mm", "vx": "mm/s", "vy": "mm/s", "vz": "mm/s",
-    "ax": "mm/s^2", "ay": "mm/s^2", "az": "mm/s^2", "speed": "mm/s",
-}
 
 Errors = Literal["raise", "nan"]
 
