@@ -21,8 +21,8 @@ from . import __version__
 from .errors import InputError, RoadheaderError, RowError
 from .ik import COND_WARN, inverse, pick_point
 from .io import (
-    FORMATS, TableWriter, output_format, pick_extremes_table, picks_table, read_states_csv, read_table_csv,
-    result_table, staged_directory, write_table,
+    FORMATS, TableWriter, output_format, pick_extremes_table, picks_table, read_results_states, read_states_csv,
+    read_table_csv, result_table, staged_directory, staged_file, write_table,
 )
 from .kinematics import forward
 from .loop import SOLVERS
@@ -32,6 +32,7 @@ from .plots import figure_face_view, figure_side_view, save_head_figures, save_r
 from .scenario import load_scenario
 from .section import load_section
 from .simulation import RunSummary, actuator_states, decimated_times, iter_chunks, simulate
+from .view import frame_indices, view_html
 from .workspace import envelope, head_centre_reach, section_coverage, side_view
 
 TARGET_NAMES = ("x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az")
@@ -90,11 +91,12 @@ threads_option = click.option("--threads", type=click.IntRange(1), default=os.cp
 @click.option("--dt", type=click.FloatRange(min=0, min_open=True), default=None,
               help="Time step (s) instead of the scenario's.")
 @click.option("--figures/--no-figures", default=True, show_default=True, help="Draw the figures.")
+@click.option("--view", "with_view", is_flag=True, help="Also write DIR/view.html, the interactive 3-D view.")
 @solver_option
 @threads_option
 @speed_option
 def simulate_cmd(machine_spec: str, scenario_spec: str, out_dir: Path, fmt: str, dt: float | None, figures: bool,
-                 solver: str, threads: int, with_speed: bool) -> None:
+                 with_view: bool, solver: str, threads: int, with_speed: bool) -> None:
     """Run a scenario: DIR/results.csv (or .parquet), DIR/pick_extremes.csv and figures after the paper's Figs. 4-7."""
     machine, scenario = load_machine(machine_spec), load_scenario(scenario_spec)
     if dt is not None:
@@ -102,9 +104,11 @@ def simulate_cmd(machine_spec: str, scenario_spec: str, out_dir: Path, fmt: str,
     extra = ("speed",) if with_speed else ()
     with staged_directory(out_dir) as tmp:
         summary, elapsed, written = _write_run(tmp, machine, scenario, fmt, solver, threads, extra, figures)
+        if with_view:
+            (tmp / "view.html").write_text(_scenario_page(machine, scenario, None), encoding="utf-8")
     _print_run(machine, scenario, summary, elapsed, solver, threads)
     click.echo(f"  wrote {out_dir / f'results.{fmt}'}, {out_dir / 'pick_extremes.csv'}"
-               + (f" and {len(written)} figures" if written else ""))
+               + (f" and {len(written)} figures" if written else "") + (" and view.html" if with_view else ""))
     for note in scenario.notes + machine.assumptions:
         click.echo(f"note: {note}")
 
@@ -289,6 +293,47 @@ def plan_cmd(machine_spec: str, section_spec: str, out_dir: Path, fmt: str, thre
                f"{100 * cut.covered.area / reachable:.3f}%")
     click.echo(f"  wrote {out_dir}/setpoints.csv (fk input), waypoints.csv, results.{fmt}, pick_extremes.csv, "
                f"coverage.csv, plan_face.png and {len(written)} run figures")
+
+
+@cli.command("view")
+@click.option("--machine", "-m", "machine_spec", default=PRESET, show_default=True, help="Machine TOML file or preset.")
+@click.option("--scenario", "-s", "scenario_spec", default=None, help="Scenario TOML file or preset [default: paper-2016].")
+@click.option("--results", "results_path", type=click.Path(path_type=Path), default=None,
+              help="A results .csv/.parquet of simulate or fk (of this machine) instead of a scenario.")
+@click.option("--section", "section_spec", default=None, help="Add the face view of this section (machine needs [limits]).")
+@click.option("--out", "-o", "out_path", required=True, type=click.Path(path_type=Path), help="The .html file to write.")
+def view_cmd(machine_spec: str, scenario_spec: str | None, results_path: Path | None, section_spec: str | None,
+             out_path: Path) -> None:
+    """Write one self-contained HTML page (works offline) with the machine in 3-D, animated through a run."""
+    if scenario_spec is not None and results_path is not None:
+        raise InputError("give --scenario or --results, not both")
+    machine = load_machine(machine_spec)
+    if results_path is not None:
+        t, states = read_results_states(results_path, machine)
+        idx = frame_indices(t.size)
+        res = forward(machine, {k: v[idx] for k, v in states.items()})
+        page = _view_page(machine, t[idx], res, t.size, f"{machine.name}: {results_path.name}", section_spec)
+    else:
+        scenario = load_scenario(scenario_spec or PRESET)
+        page = _scenario_page(machine, scenario, section_spec)
+    with staged_file(out_path) as tmp:
+        tmp.write_text(page, encoding="utf-8")
+    click.echo(f"wrote {out_path} ({out_path.stat().st_size / 1e6:.1f} MB); open it in a browser, no network needed")
+
+
+def _scenario_page(machine, scenario, section_spec: str | None) -> str:
+    t = scenario.time_grid()
+    idx = frame_indices(t.size)
+    shown = simulate(machine, scenario, t=t[idx])
+    return _view_page(machine, shown.t, shown.result, t.size, f"{machine.name}: {scenario.name}", section_spec)
+
+
+def _view_page(machine, t, res, n_states: int, title: str, section_spec: str | None) -> str:
+    coverage, heading = None, 0.0
+    if section_spec is not None:
+        section = load_section(section_spec)
+        coverage, heading = section_coverage(machine, section), section.heading
+    return view_html(machine, t, res, n_states, title, coverage, heading)
 
 
 @cli.group("machine")

@@ -241,6 +241,9 @@ def staged_file(path: str | Path) -> Iterator[Path]:
         raise InputError(f"{path}: directory {path.parent} does not exist")
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".partial", dir=path.parent)
     os.close(fd)
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes the file private; the output gets the usual mode
     try:
         yield Path(tmp)
         os.replace(tmp, path)
@@ -287,3 +290,29 @@ def pick_extremes_table(machine: Machine, summary: RunSummary) -> dict[str, pa.A
     return {"pick": pa.array(machine.pick_names),
             **{k: pa.array(getattr(summary, k)) for k in
                ("speed_min", "speed_max", "t_speed_max", "accel_max", "t_accel_max")}}
+
+
+def read_results_states(path: str | Path, machine: Machine) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """The times and actuator states of a results file (.csv or .parquet) written by ``simulate`` or ``fk``.
+
+    Rows of the machine's first pick are taken (one per state); :class:`InputError` names the file and what
+    is missing (a ``pick`` column with the machine's picks, ``t``, and fk's required state columns).
+    """
+    source = str(path)
+    try:
+        table = pq.read_table(path) if output_format(path, None) == "parquet" else pacsv.read_csv(path)
+    except (OSError, pa.ArrowInvalid) as exc:
+        raise InputError(f"{source}: cannot read results: {exc}") from None
+    names = table.column_names
+    missing = [k for k in ("t", "pick", "l_Y", "l_S") if k not in names] + (
+        [] if ("H" in names or "theta1" in names) else ["H or theta1"])
+    if missing:
+        raise InputError(f"{source}: not a results file of simulate/fk: missing column(s) {', '.join(missing)}")
+    picks = table["pick"].cast(pa.string())
+    first = pc.equal(picks, machine.pick_names[0])
+    if not pc.any(first).as_py():
+        raise InputError(f"{source}: has no rows of pick {machine.pick_names[0]!r}; is it a run of {machine.name}?")
+    rows = table.filter(first)
+    state_cols = [k for k in STATE_NAMES if k in names and not (k in ("theta1", "omega1", "alpha1") and "H" in names)]
+    states = {k: rows[k].to_numpy().astype(float) for k in state_cols}
+    return rows["t"].to_numpy().astype(float), states
