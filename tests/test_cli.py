@@ -382,3 +382,23 @@ def test_coverage_and_plan_commands(capsys, tmp_path):
     code, _, err = run(capsys, "plan", "-m", "paper-2016", "--section", "rect-4.5x3.5", "--out", str(tmp_path / "q"))
     assert_clean_error(code, err, "planning needs the actuator strokes", "[limits]")
     assert not (tmp_path / "q").exists()
+
+
+def test_view_from_results_and_bad_results(capsys, tmp_path):
+    run(capsys, "simulate", "-m", "transverse-72", "--out", str(tmp_path / "r"), "--no-figures", "--dt", "0.5",
+        "--format", "parquet")
+    code, out, err = run(capsys, "view", "-m", "transverse-72", "--results", str(tmp_path / "r" / "results.parquet"),
+                         "--out", str(tmp_path / "v.html"))
+    assert code == 0, err
+    page = (tmp_path / "v.html").read_text()
+    assert page.startswith("<!DOCTYPE html>") and '"L1-P01-right"' in page and "all 81 states" in page
+    assert "https://" not in page.split('id="rh-data"')[1]  # the data carries no addresses
+    bad = write_states(tmp_path, "a,b\n1,2\n", name="bad.csv")
+    code, _, err = run(capsys, "view", "--results", str(bad), "--out", str(tmp_path / "w.html"))
+    assert_clean_error(code, err, "bad.csv", "not a results file", "missing column(s) t, pick")
+    code, _, err = run(capsys, "view", "-m", "paper-2016", "--results", str(tmp_path / "r" / "results.parquet"),
+                       "--out", str(tmp_path / "w.html"))
+    assert_clean_error(code, err, "has no rows of pick 'paper'")
+    code, _, err = run(capsys, "view", "--scenario", "paper-2016", "--results", str(bad), "--out", str(tmp_path / "w.html"))
+    assert_clean_error(code, err, "not both")
+    assert not (tmp_path / "w.html").exists()
