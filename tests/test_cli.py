@@ -402,3 +402,21 @@ def test_view_from_results_and_bad_results(capsys, tmp_path):
     code, _, err = run(capsys, "view", "--scenario", "paper-2016", "--results", str(bad), "--out", str(tmp_path / "w.html"))
     assert_clean_error(code, err, "not both")
     assert not (tmp_path / "w.html").exists()
+
+
+@pytest.mark.parametrize("fmt", ["csv", "parquet"])
+def test_streamed_output_in_small_chunks_equals_one_chunk(capsys, tmp_path, monkeypatch, fmt):
+    """The file a run streams chunk by chunk is the file of the unsplit run, byte for byte (CSV) or value for
+    value (Parquet)."""
+    import roadheader.cli as cli_module
+    args = ["simulate", "-m", "transverse-72", "--no-figures", "--dt", "0.25", "--format", fmt]
+    run(capsys, *args, "--out", str(tmp_path / "one"))
+    monkeypatch.setattr(cli_module, "ROWS_PER_CHUNK", 72 * 7)  # 7 states a chunk: 161 states in 23 chunks
+    run(capsys, *args, "--out", str(tmp_path / "many"))
+    a, b = tmp_path / "one" / f"results.{fmt}", tmp_path / "many" / f"results.{fmt}"
+    if fmt == "csv":
+        assert a.read_bytes() == b.read_bytes()
+    else:
+        import pyarrow.parquet as pq
+        assert pq.read_table(a).equals(pq.read_table(b))
+    assert (tmp_path / "one" / "pick_extremes.csv").read_bytes() == (tmp_path / "many" / "pick_extremes.csv").read_bytes()

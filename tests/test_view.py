@@ -118,3 +118,18 @@ def test_face_view_and_playback(browser, pages):
     page.click("#play")
     assert page.evaluate("window.rhView.frame") > 0
     page.close()
+
+
+def test_paths_of_a_chosen_set_of_picks(browser, pages):
+    page, log = open_page(browser, pages["head72"])
+    count = "window.document.getElementById('g3').data[7].x.filter(v => v !== null).length"
+    n = page.evaluate("window.rhView.frameCount")
+    assert page.evaluate(count) == n  # the first pick
+    page.fill("#pickset", "L1-P01, L2-")
+    page.locator("#pickset").dispatch_event("change")
+    assert page.evaluate("window.rhView.chosen().length") == 2 + 24  # L1-P01 of both heads, line 2 of both heads
+    assert page.evaluate(count) == 26 * n
+    page.select_option("#paths", "all")
+    assert page.evaluate(count) == 72 * n
+    assert log["errors"] == []
+    page.close()

@@ -88,7 +88,8 @@ td { padding: 1px 8px 1px 0; } td.v { text-align: right; min-width: 90px; }
 <label>speed <select id="speed"><option>0.5</option><option selected>1</option><option>2</option><option>5</option>
 <option>10</option><option>50</option></select>x</label>
 <label>paths <select id="paths"><option value="none">none</option><option value="first" selected>first pick</option>
-<option value="all">all picks</option></select></label>
+<option value="set">picks named</option><option value="all">all picks</option></select></label>
+<input id="pickset" size="14" placeholder="e.g. L1-, L2-P03" title="comma-separated pick names or name prefixes">
 <span id="time"></span></div>
 <input type="range" id="slider" min="0" value="0" step="1">
 <table id="values"></table>
@@ -145,8 +146,13 @@ const STYLE = [{color: "#555", width: 4}, {color: "#d98c1f", width: 12}, {color:
 const speedAt = i => D.speed.slice(i * P, (i + 1) * P);
 let vmin = Infinity, vmax = -Infinity; for (const v of D.speed) { vmin = Math.min(vmin, v); vmax = Math.max(vmax, v); }
 
+// the picks whose names start with one of the comma-separated entries of the "picks named" box
+function chosen() { const want = document.getElementById("pickset").value.split(",").map(s => s.trim()).filter(s => s);
+  return [...Array(P).keys()].filter(j => want.some(w => D.pick_names[j].startsWith(w))); }
+view.chosen = chosen;
 function paths(mode) {
-  const X = [], Y = [], Z = [], C = [], js = mode === "all" ? [...Array(P).keys()] : mode === "first" ? [0] : [];
+  const X = [], Y = [], Z = [], C = [];
+  const js = mode === "all" ? [...Array(P).keys()] : mode === "first" ? [0] : mode === "set" ? chosen() : [];
   for (const j of js) { for (let i = 0; i < n; i++) { const p = pick(i, j); X.push(p[0]); Y.push(p[2]); Z.push(p[1]);
     C.push(D.speed[i * P + j]); } X.push(null); Y.push(null); Z.push(null); C.push(null); }
   return {x: [X], y: [Y], z: [Z], "line.color": [C]};
@@ -263,7 +269,10 @@ document.getElementById("play").addEventListener("click", () => {
   playing = !playing; last = null; document.getElementById("play").textContent = playing ? "Pause" : "Play";
   if (playing) requestAnimationFrame(tick); });
 slider.addEventListener("input", () => setFrame(Number(slider.value)));
-document.getElementById("paths").addEventListener("change", ev => Plotly.restyle(g3, paths(ev.target.value), [7]));
+const redrawPaths = () => Plotly.restyle(g3, paths(document.getElementById("paths").value), [7]);
+document.getElementById("paths").addEventListener("change", redrawPaths);
+document.getElementById("pickset").addEventListener("change", () => {
+  document.getElementById("paths").value = "set"; redrawPaths(); });
 // frames drawn per second when every animation frame draws the next state (for the README's figures)
 view.measureFps = ms => new Promise(resolve => { const start = performance.now(), d0 = view.drawn;
   function go(now) { if (now - start < ms) { setFrame((view.frame + 1) % n); requestAnimationFrame(go); }
