@@ -53,6 +53,8 @@ Errors = Literal["raise", "nan"]
 #: Row order of :attr:`States.values` (and of the compiled kernel's state array).
 STATE_ORDER = SLEW_ANGLE + LIFT + SLEEVE + HEAD
 _ROW = {name: i for i, name in enumerate(STATE_ORDER)}
+#: The row each input name fills (the rack's H, H_dot, H_ddot fill the slew rows, divided by rho after).
+_INPUT_ROW = {**_ROW, **{name: i for i, name in enumerate(SLEW_RACK)}}
 _NAME_SET = frozenset(STATE_NAMES)
 
 
@@ -97,24 +99,20 @@ def make_states(machine: Machine, columns: Mapping[str, object]) -> States:
     if "l_Y" not in keys or "l_S" not in keys or slew[0] not in keys:
         missing = [k for k in ("l_Y", "l_S", slew[0]) if k not in keys]
         raise InputError(f"missing required state(s)/column(s) {', '.join(missing)}: need l_Y, l_S and theta1 or H")
-    names = slew + LIFT + SLEEVE + HEAD
     given, n, dtype = [], 1, np.float64
-    for row, k in enumerate(names):
-        v = columns.get(k)
-        if v is None:
-            continue
+    for k, v in columns.items():
         # Float arrays keep their dtype (np.longdouble for the finite-difference checks).
         a = v if type(v) is np.ndarray and v.dtype.kind == "f" else np.asarray(v, dtype=np.float64)
         if a.ndim > 1:
             raise InputError(f"state {k} has shape {a.shape}; give a 1-D array (n_states,) or a scalar")
         if a.ndim == 1 and a.shape[0] != n:
             if n != 1 and a.shape[0] != 1:
-                lengths = sorted({np.shape(columns[x])[0] for x in names if np.ndim(columns.get(x, 0.0)) == 1})
+                lengths = sorted({np.shape(x)[0] for x in columns.values() if np.ndim(x) == 1})
                 raise InputError(f"state arrays have different lengths {lengths}; all must be (n_states,)")
             n = max(n, a.shape[0])
         if a.dtype != dtype:
             dtype = np.result_type(dtype, a.dtype)
-        given.append((row, a))
+        given.append((_INPUT_ROW[k], a))
     values = np.zeros((len(STATE_ORDER), n), dtype=dtype)
     for row, a in given:
         values[row] = a
