@@ -204,7 +204,7 @@ def ik_cmd(machine_spec: str, targets_path: Path, out_path: Path, pick: str | No
     """Inverse kinematics: actuator strokes (and rates) for target points; the output is fk's input."""
     fmt = output_format(out_path, None)
     machine = load_machine(machine_spec)
-    table = read_table_csv(targets_path, required=("x", "y", "z"), numeric=TARGET_NAMES)
+    table = read_table_csv(targets_path, required=("x", "y", "z"), numeric=TARGET_NAMES, what="target points x, y, z (mm)")
     point = pick_point(machine, pick, theta3) if pick is not None else None
     cols = table.states
     vel = np.stack([cols[k] for k in ("vx", "vy", "vz")], -1) if "vx" in cols else None

@@ -53,10 +53,10 @@ def _loose(name: str) -> str:
 
 def read_states_csv(path: str | Path) -> StateTable:
     """Read a state CSV for ``fk``: :func:`read_table_csv` with the state names as the numeric columns."""
-    return read_table_csv(path, required=(), numeric=STATE_NAMES)
+    return read_table_csv(path, required=(), numeric=STATE_NAMES, what="actuator states")
 
 
-def read_table_csv(path: str | Path, required: Sequence[str], numeric: Sequence[str]) -> StateTable:
+def read_table_csv(path: str | Path, required: Sequence[str], numeric: Sequence[str], what: str) -> StateTable:
     """Read a CSV (header row; columns in any order; columns not in ``numeric`` kept as text).
 
     ``numeric`` columns are parsed to float arrays in ``.states``; ``required`` ones must be present.
@@ -72,7 +72,7 @@ def read_table_csv(path: str | Path, required: Sequence[str], numeric: Sequence[
         with open(path, newline="", encoding="utf-8-sig") as f:
             rows = list(csv.reader(f))
     except FileNotFoundError:
-        raise InputError(f"{source}: no such file; give a CSV of actuator states with a header row") from None
+        raise InputError(f"{source}: no such file; give a CSV of {what} with a header row") from None
     except (OSError, UnicodeDecodeError, csv.Error) as exc:
         raise InputError(f"{source}: cannot read as a CSV file: {exc}") from None
     rows = [r for r in rows if any(cell.strip() for cell in r)]
@@ -299,6 +299,8 @@ def read_results_states(path: str | Path, machine: Machine) -> tuple[np.ndarray,
     is missing (a ``pick`` column with the machine's picks, ``t``, and fk's required state columns).
     """
     source = str(path)
+    if not Path(path).is_file():
+        raise InputError(f"{source}: no such file; give the results.csv or results.parquet of a simulate or fk run")
     try:
         table = pq.read_table(path) if output_format(path, None) == "parquet" else pacsv.read_csv(path)
     except (OSError, pa.ArrowInvalid) as exc:
