@@ -7,12 +7,10 @@ picks are evaluated as arrays in one pass.
 
 State names are the CSV column names of ``roadheader fk``:
 
-=========================  ==============================================  =============
-slew (one of)              ``theta1, omega1, alpha1`` or ``H, H_dot, H_ddot``  rad... / mm...
-lift cylinder              ``l_Y, l_Y_dot, l_Y_ddot``                       mm, mm/s, mm/s^2
-slip sleeve                ``l_S, l_S_dot, l_S_ddot``                       mm, mm/s, mm/s^2
-cutting head               ``theta3, omega3, alpha3``                       rad, rad/s, rad/s^2
-=========================  ==============================================  =============
+- slew, one of: ``theta1, omega1, alpha1`` (rad, rad/s, rad/s^2) or ``H, H_dot, H_ddot`` (mm, mm/s, mm/s^2)
+- lift cylinder: ``l_Y, l_Y_dot, l_Y_ddot`` (mm, mm/s, mm/s^2)
+- slip sleeve: ``l_S, l_S_dot, l_S_ddot`` (mm, mm/s, mm/s^2)
+- cutting head: ``theta3, omega3, alpha3`` (rad, rad/s, rad/s^2)
 
 ``l_Y``, ``l_S`` and ``theta1`` or ``H`` are required; absent rates are 0 and an
 absent ``theta3`` is 0.  The rack drives the slew through the pinion of radius
