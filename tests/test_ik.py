@@ -123,3 +123,34 @@ def test_face_inverse_round_trip(theta1, l_Y, l_S, heading):
     assert lY == pytest.approx(l_Y, rel=1e-10)
     back = face_view(head_centre(LIMITED, [t1 * LIMITED.geometry.pinion_radius], [lY], [l_S]), heading)[0]
     np.testing.assert_allclose(back, [u, v], atol=1e-8)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.data())
+def test_rate_ik_against_finite_differences_on_random_geometries(data):
+    """On random geometries: O3 moves on its Taylor polynomial (from forward at a random state); the IK's rates
+    and accelerations at t = 0 match central differences of the IK strokes at t = +-h, errors falling as h^2."""
+    m = data.draw(machines(n_picks=st.just(1)))
+    s = data.draw(states(m, x_max=0.9))
+    s["theta1"] = data.draw(st.floats(-1.0, 1.0))
+    o3m = o3_machine(m)
+    res = rh.forward(o3m, {k: [v] for k, v in s.items()}, backend="numpy")
+    p0, v0, a0 = res.picks.position[0, 0], res.picks.velocity[0, 0], res.picks.acceleration[0, 0]
+    c = m.geometry.r2
+    w_x = np.cos(s["theta1"]) * p0[0] - np.sin(s["theta1"]) * p0[2]
+    assume(w_x > 1.0 and m.geometry.l_J + s["l_S"] + c[0] > 1.0)
+    ik0 = inverse(m, p0[None], v0[None], a0[None])
+    assume(ik0.cond[0] < 1e4)
+    errs = []
+    for h in (0.04, 0.02):
+        t = np.array([-h, 0.0, h])[:, None]
+        ik = inverse(m, p0 + v0 * t + a0 * t**2 / 2)
+        e = []
+        for q in ("H", "l_Y", "l_S"):
+            x = getattr(ik, q)
+            e.append(abs((x[2] - x[0]) / (2 * h) - getattr(ik0, q + "_dot")[0]))
+            e.append(abs((x[2] - 2 * x[1] + x[0]) / h**2 - getattr(ik0, q + "_ddot")[0]))
+        errs.append(np.array(e))
+    scale = 1e-9 * (1 + np.abs([getattr(ik0, q + d)[0] for q in ("H", "l_Y", "l_S") for d in ("_dot", "_ddot")]))
+    floor = 1e-6  # float64 second differences of strokes of ~1e3 mm at h = 0.02 s
+    assert np.all(errs[1] <= errs[0] / 3 + floor + scale), errs
