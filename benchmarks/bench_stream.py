@@ -34,31 +34,14 @@ def main():
                        .replace('name = "transverse-72"', 'name = "transverse-64"'))
     duration = args.minutes * 60
     scenario = work / "long.toml"
-    scenario.write_text(f"""
-name = "long"
-duration = {duration}
-dt = {1 / args.rate}
-[actuators.H]
-profile = "trapezoid"
-start = 0.0
-end = 1125.0
-t_accel = {duration / 4}
-t_cruise = {duration / 2}
-t_decel = {duration / 4}
-[actuators.l_Y]
-profile = "trapezoid"
-start = 2096.0
-end = 2246.0
-t_accel = {duration / 4}
-t_cruise = {duration / 2}
-t_decel = {duration / 4}
-[actuators.l_S]
-profile = "hold"
-value = 1538.0
-[actuators.theta3]
-profile = "constant-rate"
-rate = 2.1
-""")
+    def trapezoid(actuator: str, start: float, end: float) -> str:
+        return (f'[actuators.{actuator}]\nprofile = "trapezoid"\nstart = {start}\nend = {end}\n'
+                f"t_accel = {duration / 4}\nt_cruise = {duration / 2}\nt_decel = {duration / 4}\n")
+
+    scenario.write_text(f'name = "long"\nduration = {duration}\ndt = {1 / args.rate}\n'
+                        + trapezoid("H", 0.0, 1125.0) + trapezoid("l_Y", 2096.0, 2246.0)
+                        + '[actuators.l_S]\nprofile = "hold"\nvalue = 1538.0\n'
+                        + '[actuators.theta3]\nprofile = "constant-rate"\nrate = 2.1\n')
     out = args.keep or work / "out"
     cmd = [sys.executable, "-m", "roadheader", "simulate", "-m", str(machine), "-s", str(scenario),
            "--out", str(out), "--format", args.format, "--no-figures"]

@@ -53,6 +53,18 @@ def _warn(message: str) -> None:
     click.echo(f"warning: {message}", err=True)
 
 
+def _in_row(exc: RowError, path: Path) -> RowError:
+    """The row-level error located in the CSV it came from (rows from 1 after the header, and the line)."""
+    return exc.relocated(f"{path}: row {exc.index + 1} (line {exc.index + 2}): ", exc.index)
+
+
+def _warn_bad_rows(path: Path, bad: np.ndarray, issues, what: str) -> None:
+    """With --keep-going: count the bad rows and show the first one's error."""
+    if bad.any():
+        first = min((err for _, err in issues), key=lambda err: err.index)
+        _warn(f"{path}: {int(bad.sum())} of {len(bad)} {what} (first: row {first.index + 1}: {first})")
+
+
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, prog_name="roadheader")
 def cli() -> None:
@@ -174,13 +186,10 @@ def fk_cmd(machine_spec: str, states_path: Path, out_path: Path, fmt: str | None
     try:
         res = forward(machine, table.states, solver=solver, errors="nan" if keep_going else "raise", threads=threads)
     except RowError as exc:
-        raise exc.relocated(f"{states_path}: row {exc.index + 1} (line {exc.index + 2}): ", exc.index) from None
+        raise _in_row(exc, states_path) from None
     except InputError as exc:
         raise InputError(f"{states_path}: {exc}") from None
-    if res.bad.any():
-        first = min((err for _, err in res.issues), key=lambda err: err.index)
-        _warn(f"{states_path}: {int(res.bad.sum())} of {res.n_states} rows had errors; their dependent columns "
-              f"are NaN (first: row {first.index + 1}: {first})")
+    _warn_bad_rows(states_path, res.bad, res.issues, "rows had errors; their dependent columns are NaN")
     # CSV keeps every input cell verbatim; Parquet stores the state columns as numbers.
     inputs = {name: (table.states[name] if fmt == "parquet" and name in table.states
                      else [row[k] for row in table.cells]) for k, name in enumerate(table.header)}
@@ -213,11 +222,8 @@ def ik_cmd(machine_spec: str, targets_path: Path, out_path: Path, pick: str | No
         res = inverse(machine, np.stack([cols["x"], cols["y"], cols["z"]], -1), vel, acc, point=point,
                       errors="nan" if keep_going else "raise")
     except RowError as exc:
-        raise exc.relocated(f"{targets_path}: row {exc.index + 1} (line {exc.index + 2}): ", exc.index) from None
-    if res.bad.any():
-        first = min((err for _, err in res.issues), key=lambda err: err.index)
-        _warn(f"{targets_path}: {int(res.bad.sum())} of {len(res.bad)} targets are unreachable; their rows are NaN "
-              f"(first: row {first.index + 1}: {first})")
+        raise _in_row(exc, targets_path) from None
+    _warn_bad_rows(targets_path, res.bad, res.issues, "targets are unreachable; their rows are NaN")
     if res.cond[np.isfinite(res.cond)].max(initial=0) > COND_WARN:
         i = int(np.nanargmax(res.cond))
         _warn(f"{targets_path}: row {i + 1}: near-singular pose (Jacobian condition number {res.cond[i]:.3g})")

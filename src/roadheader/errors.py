@@ -82,3 +82,13 @@ def flag_rows(mask, make_error, issues: list | None) -> None:
     if issues is None:
         raise error
     issues.append((mask, error))
+
+
+def settle(issues: list, errors: str, n: int) -> np.ndarray:
+    """After collecting row issues: with ``errors="raise"`` raise the earliest row's error, else return the
+    ``(n,)`` mask of bad rows."""
+    if not issues:
+        return np.zeros(n, dtype=bool)
+    if errors == "raise":
+        raise min((err for _, err in issues), key=lambda err: err.index)
+    return np.logical_or.reduce([mask for mask, _ in issues])

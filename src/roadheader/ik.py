@@ -39,10 +39,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import InputError, RowError, flag_rows
+from .errors import InputError, RowError, flag_rows, settle
 from .loop import theta2_closed_form
 from .machine import Machine
-from .picks import pick_motion
+from .picks import pick_motion, pick_position
 from .rotations import Rz, Sz, apply, wrap_angle
 
 #: The IK's theta2 must match the machine's branch root to this (rad), else the other assembly mode is needed.
@@ -130,15 +130,6 @@ def _joints(machine: Machine, p: np.ndarray, c: np.ndarray):
     return theta1, theta2, L - g.l_J, ~(slew_ok & sleeve_ok)
 
 
-def _fk_point(machine: Machine, point: Point, theta1, theta2, l_S) -> np.ndarray:
-    """Position (n, 3) of the point for joint values, by the forward chain of picks.py."""
-    zero = np.zeros_like(np.asarray(theta1, dtype=float))
-    pm = pick_motion(machine.geometry, point.r1[None, :], theta1=theta1, omega1=zero, alpha1=zero, theta2=theta2,
-                     omega2=zero, alpha2=zero, theta3=zero + point.theta3, omega3=zero, alpha3=zero, l_S=l_S,
-                     l_S_dot=zero, l_S_ddot=zero)
-    return pm.position[:, 0]
-
-
 def inverse(machine: Machine, targets, velocities=None, accelerations=None, *, point: Point | None = None,
             errors: str = "raise") -> IKResult:
     """Actuator strokes (and rates, accelerations) that put ``point`` (default O3) at ``targets``.
@@ -176,9 +167,7 @@ def inverse(machine: Machine, targets, velocities=None, accelerations=None, *, p
         outside = (v < interval[0]) | (v > interval[1])
         flag_rows(outside, lambda i, key=key, v=v, interval=interval, unit=unit: _limit_error(
             machine, point, i, p[i], key, v[i], interval, unit, theta1[i], theta2[i], l_S[i]), issues)
-    if issues and errors == "raise":
-        raise min((e for _, e in issues), key=lambda e: e.index)
-    bad = np.logical_or.reduce([m for m, _ in issues]) if issues else np.zeros(len(p), dtype=bool)
+    bad = settle(issues, errors, len(p))
     theta1, theta2, l_S, l_Y, H = (np.where(bad, np.nan, x) for x in (theta1, theta2, l_S, l_Y, H))
     zero = np.zeros(len(p))
     rates = _rates(machine, point, theta1, theta2, l_S, l_Y, velocities, accelerations) if (
@@ -241,7 +230,8 @@ def _clamped_point(machine: Machine, point: Point, theta1: float, theta2: float,
     if lim.l_Y is not None:
         l_Y = np.linalg.norm(g.loop.d + apply(Rz(theta2), g.r3))
         theta2 = float(theta2_closed_form(g, [np.clip(l_Y, *lim.l_Y)])[0])
-    return _fk_point(machine, point, np.array([theta1]), np.array([theta2]), np.array([l_S]))[0]
+    return pick_position(g, point.r1, theta1=np.array([theta1]), theta2=np.array([theta2]),
+                         theta3=np.array([point.theta3]), l_S=np.array([l_S]))[0]
 
 
 def _fmt(v) -> str:

@@ -26,7 +26,7 @@ from typing import Literal
 import numpy as np
 
 from . import kernel
-from .errors import InputError, LimitError, NonFiniteError, flag_rows
+from .errors import InputError, LimitError, NonFiniteError, flag_rows, settle
 from .loop import LoopState, Solver, b1_ratio, singular_error, solve_loop, unreachable_error
 from .machine import Machine
 from .picks import PickMotion, pick_motion
@@ -241,12 +241,7 @@ def forward(
         )
     else:
         lp, pm = _compiled(machine, s, solver, threads, out, issues)
-    if issues:
-        if errors == "raise":
-            raise min((err for _, err in issues), key=lambda err: err.index)
-        bad = np.logical_or.reduce([mask for mask, _ in issues])
-    else:
-        bad = np.zeros(s.n_states, dtype=bool)
+    bad = settle(issues, errors, s.n_states)
     return ForwardResult(pick_names=machine.pick_names, states=s, loop=lp, picks=pm, bad=bad, issues=tuple(issues))
 
 

@@ -107,3 +107,12 @@ def pick_motion(
         + 2 * omega1 * l_S_dot * n11 + 2 * omega2 * l_S_dot * n12
     )
     return PickMotion(position=position, velocity=velocity, acceleration=acceleration)
+
+
+def pick_position(geom: Geometry, r1, *, theta1, theta2, theta3, l_S) -> np.ndarray:
+    """Position ``(n_states, 3)`` mm (inertial) of one head-frame point ``r1`` (3,) for joint values
+    ``(n_states,)`` at rest: :func:`pick_motion`'s pose, for callers that need only where a point is."""
+    zero = np.zeros(np.broadcast_shapes(*(np.shape(a) for a in (theta1, theta2, theta3, l_S))))
+    return pick_motion(geom, np.asarray(r1, dtype=float)[None, :], theta1=theta1, omega1=zero, alpha1=zero,
+                       theta2=theta2, omega2=zero, alpha2=zero, theta3=theta3, omega3=zero, alpha3=zero,
+                       l_S=l_S, l_S_dot=zero, l_S_ddot=zero).position[:, 0]

@@ -12,7 +12,10 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import shapely
 from matplotlib.figure import Figure
+from matplotlib.patches import PathPatch
+from matplotlib.path import Path as MPath
 from mpl_toolkits.mplot3d.art3d import Line3DCollection
 
 from .kinematics import ForwardResult
@@ -225,11 +228,6 @@ def save_head_figures(machine: Machine, directory: str | Path, dpi: int = 120) -
 
 def _fill(ax, geom, **style) -> None:
     """Draw a shapely (multi)polygon filled; holes left open."""
-    from matplotlib.patches import PathPatch
-    from matplotlib.path import Path as MPath
-
-    import shapely
-
     for poly in shapely.get_parts(geom):
         if poly.geom_type != "Polygon" or poly.is_empty:
             continue
@@ -251,7 +249,7 @@ def figure_face_view(coverage, title: str, reach=None, path: np.ndarray | None =
     x, y = coverage.section.exterior.xy
     ax.plot(x, y, color="k", lw=1.6, label="design outline")
     if reach is not None:
-        for poly in __import__("shapely").get_parts(reach):
+        for poly in shapely.get_parts(reach):
             rx, ry = poly.exterior.xy
             ax.plot(rx, ry, color="0.4", lw=0.8, ls=":", label="O3 reach")
     if path is not None:

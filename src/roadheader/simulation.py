@@ -24,12 +24,6 @@ from .scenario import Scenario
 CHUNK_STATES = 4096
 
 
-def actuator_names(scenario: Scenario) -> tuple[str, ...]:
-    """Actuator columns of a scenario's results: the slew triple (H... or theta1...), then l_Y, l_S, theta3 triples."""
-    slew = SLEW_RACK if scenario.slew == "H" else SLEW_ANGLE
-    return slew + LIFT + SLEEVE + HEAD
-
-
 def actuator_states(scenario: Scenario, t) -> dict[str, np.ndarray]:
     """Position, rate and acceleration of every actuator at times ``t`` (s, ``(n_states,)``), by state name."""
     out = {}

@@ -22,8 +22,10 @@ import json
 
 import numpy as np
 import plotly.offline
+import shapely
 
-from .scene import Scene
+from .scene import Scene, build_scene
+from .workspace import face_view
 
 #: At most this many frames are put in the page; longer runs show every k-th state.
 MAX_FRAMES = 1500
@@ -285,17 +287,12 @@ Promise.all([Plotly.newPlot(g3, traces, layout3, {displaylogo: false}), Plotly.n
 
 def rings_of(geom) -> list[np.ndarray]:
     """Exterior rings (m, 2) of every polygon in a shapely geometry."""
-    import shapely
-
     return [np.asarray(p.exterior.coords) for p in shapely.get_parts(geom) if p.geom_type == "Polygon" and not p.is_empty]
 
 
 def view_html(machine, t: np.ndarray, res, n_states: int, title: str, coverage=None, heading: float = 0.0) -> str:
     """The page for the frames ``t`` / ``res`` (already decimated from ``n_states`` states), with the face view
     of ``coverage`` (:class:`~roadheader.workspace.Coverage`) when given."""
-    from .scene import build_scene
-    from .workspace import face_view
-
     scene = build_scene(machine, t, res)
     s = res.states
     slew = {"H": s.theta1 * machine.geometry.pinion_radius} if s.slew_input == "H" else {"theta1": s.theta1}

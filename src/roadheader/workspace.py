@@ -26,6 +26,7 @@ from .errors import InputError
 from .kinematics import forward
 from .machine import Machine
 from .loop import theta2_closed_form
+from .picks import pick_position
 
 #: Default grid over the strokes: slew, lift, sleeve samples; and head-angle samples per turn.
 GRID = (25, 25, 2)
@@ -43,6 +44,14 @@ def require_limits(machine: Machine, what: str) -> tuple[tuple[float, float], tu
         raise InputError(f"{machine.source}: {what} needs the actuator strokes: add [limits] with "
                          f"{', '.join(missing)} = [min, max]")
     return slew, lim.l_Y, lim.l_S
+
+
+def stroke_grid(machine: Machine, grid: tuple[int, int, int], l_S: float | None = None):
+    """(H, l_Y, l_S) mm on a ``grid`` over the strokes in ``[limits]``, each ``grid``-shaped (``l_S`` fixes the
+    sleeve instead)."""
+    slew, lift, sleeve = require_limits(machine, "the workspace")
+    S = np.array([l_S]) if l_S is not None else np.linspace(*sleeve, grid[2])
+    return np.meshgrid(np.linspace(*slew, grid[0]), np.linspace(*lift, grid[1]), S, indexing="ij")
 
 
 def face_view(p: np.ndarray, heading: float = 0.0) -> np.ndarray:
@@ -121,11 +130,7 @@ def envelope(machine: Machine, view=face_view, heading: float = 0.0, grid: tuple
 
     ``grid``: samples of (H, l_Y, l_S) over their limits; ``l_S`` fixes the sleeve instead.
     """
-    slew, lift, sleeve = require_limits(machine, "the workspace")
-    H = np.linspace(*slew, grid[0])
-    Y = np.linspace(*lift, grid[1])
-    S = np.array([l_S]) if l_S is not None else np.linspace(*sleeve, grid[2])
-    HH, YY, SS = np.meshgrid(H, Y, S, indexing="ij")
+    HH, YY, SS = stroke_grid(machine, grid, l_S)
     pieces = []
     for pose in side_hull_vertices(machine, HH, YY, SS, view, heading):
         pose = pose.reshape(*HH.shape, *pose.shape[1:])
@@ -151,11 +156,7 @@ def _vertices(hulls: np.ndarray) -> np.ndarray:
 def head_centre_reach(machine: Machine, view=face_view, heading: float = 0.0, grid: tuple[int, int, int] = GRID,
                       l_S: float | None = None):
     """Where O3 can be over the strokes (a shapely geometry in ``view``), from the same grid as :func:`envelope`."""
-    slew, lift, sleeve = require_limits(machine, "the workspace")
-    H = np.linspace(*slew, grid[0])
-    Y = np.linspace(*lift, grid[1])
-    S = np.array([l_S]) if l_S is not None else np.linspace(*sleeve, grid[2])
-    HH, YY, SS = np.meshgrid(H, Y, S, indexing="ij")
+    HH, YY, SS = stroke_grid(machine, grid, l_S)
     o3 = view(head_centre(machine, HH.ravel(), YY.ravel(), SS.ravel()), heading).reshape(*HH.shape, 2)
     cells = np.stack([o3[:-1, :-1], o3[1:, :-1], o3[1:, 1:], o3[:-1, 1:]], axis=-2)   # quads of the grid
     return shapely.union_all(_hulls(cells.reshape(-1, 4, 2)))
@@ -165,11 +166,8 @@ def head_centre(machine: Machine, H, l_Y, l_S) -> np.ndarray:
     """O3 (n, 3) mm, inertial frame, at actuator strokes H, l_Y, l_S (mm)."""
     g = machine.geometry
     theta1 = np.asarray(H, dtype=float) / g.pinion_radius
-    theta2 = theta2_closed_form(g, l_Y)
-    c2, s2, c1, s1 = np.cos(theta2), np.sin(theta2), np.cos(theta1), np.sin(theta1)
-    L = g.l_J + np.asarray(l_S, dtype=float) + g.r2[0]
-    u = np.stack([g.l_Z + c2 * L - s2 * g.r2[1], s2 * L + c2 * g.r2[1], np.full_like(L, g.r2[2])], axis=-1)
-    return np.stack([c1 * u[:, 0] + s1 * u[:, 2], u[:, 1], -s1 * u[:, 0] + c1 * u[:, 2]], axis=-1)
+    return pick_position(g, np.zeros(3), theta1=theta1, theta2=theta2_closed_form(g, l_Y),
+                         theta3=np.zeros_like(theta1), l_S=np.asarray(l_S, dtype=float))
 
 
 @dataclass(frozen=True)
