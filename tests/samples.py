@@ -16,3 +16,14 @@ r1 = [79.0, 591.0, 515.0]
 [[picks]]
 r1 = [0.0, 600.0, -515.0]
 """
+
+
+def with_picks(machine, r1, names=None):
+    """``machine`` with these explicit picks instead of its own (and no generated head)."""
+    import numpy as np
+
+    from roadheader.model import Picks
+
+    r1 = np.asarray(r1, dtype=float)
+    names = tuple(names) if names is not None else tuple(f"p{j}" for j in range(len(r1)))
+    return machine.replace(picks=Picks.explicit(names, r1), head=None)

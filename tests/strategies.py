@@ -2,15 +2,13 @@
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 from hypothesis import assume
 from hypothesis import strategies as st
 
-from roadheader.loop import loop_constants
-from roadheader.machine import Geometry, Machine
-from roadheader.rotations import wrap_angle
+from roadheader.model import Geometry, Machine, Picks
+from roadheader.model.geometry import loop_constants
+from roadheader.model.rotations import wrap_angle
 
 
 def _f(lo, hi):
@@ -30,20 +28,20 @@ def machines(draw, n_picks=st.integers(1, 4), branch=st.sampled_from([-1, 1])) -
     z = draw(_f(-400, 400))
     r3 = np.array([draw(_f(-1200, 1200)), draw(_f(-1200, 1200)), z])
     r4 = np.array([draw(_f(-1500, 1500)), draw(_f(-1500, 1500)), z])
-    g = Geometry(l_Z=draw(_f(300, 2500)), l_J=draw(_f(100, 1500)), r2=draw(vec(-1500, 1500)), r3=r3, r4=r4,
-                 pinion_radius=draw(_f(200, 3000)))
-    c = loop_constants(g)
+    l_Z = draw(_f(300, 2500))
+    c = loop_constants(l_Z, r3, r4, 0.0)
     assume(c.d_xy >= 100 and c.r3_xy >= 100)
     s = draw(branch)
-    g = dataclasses.replace(g, theta2_guess=float(wrap_angle(c.phi + s * draw(_f(0.2, np.pi - 0.2)))))
+    g = Geometry(l_Z=l_Z, l_J=draw(_f(100, 1500)), r2=draw(vec(-1500, 1500)), r3=r3, r4=r4,
+                 pinion_radius=draw(_f(200, 3000)), theta2_guess=float(wrap_angle(c.phi + s * draw(_f(0.2, np.pi - 0.2)))))
     p = draw(n_picks)
     r1 = np.array([draw(vec(-900, 900)) for _ in range(p)])
-    return Machine(name="random", geometry=g, pick_names=tuple(f"p{j}" for j in range(p)), r1=r1)
+    return Machine("random", g, Picks.explicit(tuple(f"p{j}" for j in range(p)), r1))
 
 
 def l_Y_at(machine: Machine, x) -> np.ndarray:
     """The l_Y (mm) with K3 / A = x, x in [-1, 1] (the ends are the singular poses)."""
-    c = loop_constants(machine.geometry)
+    c = machine.geometry.loop
     return np.sqrt(c.K0 + c.A * np.asarray(x, dtype=float))
 
 

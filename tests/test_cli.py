@@ -9,7 +9,7 @@ import pytest
 
 import roadheader as rh
 from roadheader.cli import main
-from roadheader.kinematics import OUTPUT_NAMES
+from roadheader.kinematics.forward import OUTPUT_NAMES
 from samples import MACHINE
 
 
@@ -24,6 +24,11 @@ def read(path):
     with open(path, newline="") as f:
         rows = list(csv.reader(f))
     return rows[0], rows[1:]
+
+
+def listing(directory):
+    """The files of an output directory as a user sees them (not roadheader's hidden manifest)."""
+    return sorted(p.name for p in directory.iterdir() if not p.name.startswith("."))
 
 
 def assert_clean_error(code, err, *parts):
@@ -41,7 +46,7 @@ def test_simulate_paper(capsys, tmp_path):
     out_dir = tmp_path / "out"
     code, out, err = run(capsys, "simulate", "--out", str(out_dir))
     assert code == 0, err
-    assert sorted(p.name for p in out_dir.iterdir()) == [
+    assert listing(out_dir) == [
         "fig4_boom_cylinder.png", "fig5_pick_position_velocity.png", "fig6_pick_acceleration.png",
         "fig7_pick_path.png", "fig8_all_pick_paths.png", "pick_extremes.csv", "results.csv"]
     header, rows = read(out_dir / "results.csv")
@@ -53,7 +58,7 @@ def test_simulate_paper(capsys, tmp_path):
     np.testing.assert_allclose([float(first[k]) for k in "xyz"], [4399.457, 2066.147, 515.0], atol=5e-4)
     assert np.degrees(float(first["theta2"])) == pytest.approx(21.803, abs=5e-4)
     last = dict(zip(header, rows[-1]))
-    assert float(last["t"]) == 40.0 and float(last["l_Y"]) == 2246.0
+    assert float(last["t"]) == 40.0 and float(last["l_Y"]) == 2246.0 and last["l_Y"] == "2246.0"
     assert "theta2: 21.8033 .. 41.9781 deg" in out and "pick speed" in out and "note:" in out
     for p in out_dir.glob("*.png"):
         assert p.stat().st_size > 10_000
@@ -137,8 +142,17 @@ def test_fk_theta1_input_is_not_repeated(capsys, tmp_path):
     assert "omega1" in header and rows[0][0] == "0.1"
 
 
-def test_fk_warns_about_near_miss_column_names(capsys, tmp_path):
-    states = write_states(tmp_path, "H,l_Y,l_S,l_y_dot\n0,2100,1538,5\n")
+@pytest.mark.parametrize("column, meant", [("l_y_dot", "l_Y_dot"), ("l_S_dott", "l_S_dot"), ("l_Y_ddt", "l_Y_ddot"),
+                                           ("H_dt", "H_dot")])
+def test_fk_refuses_a_near_miss_of_an_absent_state(capsys, tmp_path, column, meant):
+    """Defect 10: a misspelt rate column is not silently taken as a zero rate."""
+    states = write_states(tmp_path, f"H,l_Y,l_S,{column}\n0,2100,1538,5\n")
+    code, err, _ = fk_error(capsys, tmp_path, states.read_text())
+    assert_clean_error(code, err, f"column {column!r} looks like a misspelling of {meant!r}", "rename it")
+
+
+def test_fk_warns_about_a_near_miss_of_a_present_state(capsys, tmp_path):
+    states = write_states(tmp_path, "H,l_Y,l_S,l_Y_dot,l_y_dot\n0,2100,1538,5,5\n")
     code, _, err = run(capsys, "fk", "--machine", "paper-2016", "--states", str(states), "--out", str(tmp_path / "o.csv"))
     assert code == 0 and "warning:" in err and "'l_Y_dot'" in err
 
@@ -206,7 +220,7 @@ def test_fk_limits(capsys, tmp_path, machine_file):
 def test_fk_bad_machine_and_output_dir(capsys, tmp_path, machine_file):
     machine_file.write_text(MACHINE.replace("l_Z = 1270.0", "l_Z = -1270.0"))
     code, err, _ = fk_error(capsys, tmp_path, "H,l_Y,l_S\n0,2100,1538\n", machine=machine_file)
-    assert_clean_error(code, err, str(machine_file), "geometry.l_Z", "greater than 0")
+    assert_clean_error(code, err, str(machine_file), "geometry.l_Z", "outside (0, 1e+06]")
     states = write_states(tmp_path, "H,l_Y,l_S\n0,2100,1538\n")
     code, _, err = run(capsys, "fk", "--machine", "paper-2016", "--states", str(states),
                        "--out", str(tmp_path / "no" / "such" / "o.csv"))
@@ -252,7 +266,7 @@ def test_help_and_version(capsys):
 # ---------------------------------------------------------------- formats, heads
 
 def test_csv_floats_read_back_exactly(tmp_path):
-    from roadheader.io import write_table
+    from roadheader.io.tables import write_table
     import pyarrow as pa
     rng = np.random.default_rng(1)
     values = np.concatenate([rng.standard_normal(500) * 10.0 ** rng.integers(-300, 300, 500),
@@ -330,9 +344,9 @@ def test_machine_show_picks_csv_and_figures(capsys, tmp_path):
                        "--figures", str(tmp_path / "fig"))
     assert code == 0 and "picks: 72" in out and "3 lines x 12 picks x 2 heads" in out and "60 more" in out
     header, rows = read(tmp_path / "p.csv")
-    assert header == ["pick", "r1_x", "r1_y", "r1_z", "radius", "angle", "axis_x", "axis_y", "axis_z"]
+    assert header == ["pick", "r1_x", "r1_y", "r1_z", "radius", "angle", "axis_x", "axis_y", "axis_z", "tip_angle"]
     assert len(rows) == 72 and rows[0][0] == "L1-P01-right" and rows[-1][0] == "L3-P12-left"
-    assert sorted(p.name for p in (tmp_path / "fig").iterdir()) == ["head_3d.png", "head_layout.png"]
+    assert listing(tmp_path / "fig") == ["head_3d.png", "head_layout.png"]
 
 
 # ---------------------------------------------------------------- ik, coverage, plan
@@ -371,7 +385,7 @@ def test_coverage_and_plan_commands(capsys, tmp_path):
     code, out, err = run(capsys, "coverage", "-m", "transverse-72", "--section", "rect-4.5x3.5", "--out", str(tmp_path / "c"))
     assert code == 0, err
     assert "covers 100.000%" in out
-    assert sorted(p.name for p in (tmp_path / "c").iterdir()) == ["coverage.csv", "coverage_face.png", "coverage_side.png"]
+    assert listing(tmp_path / "c") == ["coverage.csv", "coverage_face.png", "coverage_side.png"]
     code, out, err = run(capsys, "plan", "-m", "transverse-72", "--section", "rect-4.5x3.5", "--out", str(tmp_path / "p"))
     assert code == 0, err
     assert "cutting time" in out and "bound by" in out
@@ -395,7 +409,7 @@ def test_view_from_results_and_bad_results(capsys, tmp_path):
     assert "https://" not in page.split('id="rh-data"')[1]  # the data carries no addresses
     bad = write_states(tmp_path, "a,b\n1,2\n", name="bad.csv")
     code, _, err = run(capsys, "view", "--results", str(bad), "--out", str(tmp_path / "w.html"))
-    assert_clean_error(code, err, "bad.csv", "not a results file", "missing column(s) t, pick")
+    assert_clean_error(code, err, "bad.csv", "not a results file", "missing column(s) pick, l_Y, l_S, H or theta1")
     code, _, err = run(capsys, "view", "-m", "paper-2016", "--results", str(tmp_path / "r" / "results.parquet"),
                        "--out", str(tmp_path / "w.html"))
     assert_clean_error(code, err, "has no rows of pick 'paper'")
@@ -408,10 +422,10 @@ def test_view_from_results_and_bad_results(capsys, tmp_path):
 def test_streamed_output_in_small_chunks_equals_one_chunk(capsys, tmp_path, monkeypatch, fmt):
     """The file a run streams chunk by chunk is the file of the unsplit run, byte for byte (CSV) or value for
     value (Parquet)."""
-    import roadheader.cli as cli_module
+    import roadheader.runs.simulate as job
     args = ["simulate", "-m", "transverse-72", "--no-figures", "--dt", "0.25", "--format", fmt]
     run(capsys, *args, "--out", str(tmp_path / "one"))
-    monkeypatch.setattr(cli_module, "ROWS_PER_CHUNK", 72 * 7)  # 7 states a chunk: 161 states in 23 chunks
+    monkeypatch.setattr(job, "ROWS_PER_CHUNK", 72 * 7)  # 7 states a chunk: 161 states in 23 chunks
     run(capsys, *args, "--out", str(tmp_path / "many"))
     a, b = tmp_path / "one" / f"results.{fmt}", tmp_path / "many" / f"results.{fmt}"
     if fmt == "csv":

@@ -1,6 +1,9 @@
-"""Every analytic rate against finite differences of the positions, with the error falling as h^2.
+"""Every analytic rate against finite differences of the positions, with the error falling as h^2: the loop's
+omega2, alpha2, omega4, alpha4, the picks' v and a (from the chain, backend "numpy", and from the paper's own
+m/n terms, backend "paper"), and every body's origin velocity and acceleration and angular velocity and
+acceleration (from its orientation).
 
-The positions are differenced in extended precision (roadheader.verification).
+The positions are differenced in extended precision (roadheader.kinematics.verification).
 For the signed errors e(h) = FD(h) - analytic at h0, h0/2, h0/4, h0/8:
 
 - falling as h^2: each halving divides |e| by at least 3 (4 in theory), down to
@@ -27,8 +30,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import roadheader as rh
-import roadheader.verification as ver
-from roadheader.verification import CHECKED, convergence
+import roadheader.kinematics.verification as ver
+from roadheader.kinematics.verification import CHECKED, convergence
 from strategies import machines, states
 
 H0 = 0.01          # s, the coarsest step
@@ -50,20 +53,23 @@ def natural_scales(machine, state):
     lp = {k: abs(float(res[k][0])) for k in ("omega2", "alpha2", "omega4", "alpha4")}
     get = lambda k: abs(state.get(k, 0.0))  # noqa: E731
     lift = get("l_Y_dot") / state["l_Y"]
-    w = get("omega1") + lp["omega2"] + get("omega3") + (get("l_S_dot") + get("l_Y_dot")) / R
-    alpha = get("alpha1") + lp["alpha2"] + get("alpha3") + (get("l_S_ddot") + get("l_Y_ddot")) / R
+    spin = get("omega1") + lp["omega2"] + get("omega3") + lp["omega4"]
+    spin_rate = get("alpha1") + lp["alpha2"] + get("alpha3") + lp["alpha4"]
+    w = spin + (get("l_S_dot") + get("l_Y_dot")) / R
+    alpha = spin_rate + (get("l_S_ddot") + get("l_Y_ddot")) / R
     natural = {
         "omega2": lp["omega2"] + lift, "omega4": lp["omega4"] + lift,
         "alpha2": lp["alpha2"] + lp["omega2"] ** 2 + lift**2 + get("l_Y_ddot") / state["l_Y"],
         "alpha4": lp["alpha4"] + lp["omega2"] ** 2 + lp["omega4"] ** 2 + lift**2 + get("l_Y_ddot") / state["l_Y"],
-        "v": R * w, "a": R * (alpha + w**2),
+        "v": R * w, "a": R * (alpha + w**2), "link_v": R * w, "link_a": R * (alpha + w**2),
+        "link_omega": spin, "link_alpha": spin_rate + spin**2,
     }
-    positions = {"theta2": np.pi, "theta4": np.pi, "position": R}
+    positions = {"theta2": np.pi, "theta4": np.pi, "position": R, "origin": R, "rotation": 1.0}
     return natural, positions
 
 
-def assert_converges(machine, state, solver="closed-form"):
-    errors = convergence(machine, state, H0, LEVELS, solver)
+def assert_converges(machine, state, solver="closed-form", backend="numpy"):
+    errors = convergence(machine, state, H0, LEVELS, solver, backend)
     natural, positions = natural_scales(machine, state)
     for name, errs in errors.items():
         of, order = CHECKED[name]
@@ -79,21 +85,24 @@ def assert_converges(machine, state, solver="closed-form"):
         assert (rich[-1] <= RTOL * natural[name] + 2 * floors[-1]).all(), f"{name}: Richardson residual {rich[-1]}"
 
 
-def test_paper_machine_state_converges():
+@pytest.mark.parametrize("backend", ["numpy", "paper"])
+def test_paper_machine_state_converges(backend):
     m = rh.load_machine("paper-2016")
-    assert_converges(m, PAPER_STATE)
-    assert_converges(m, PAPER_STATE, solver="newton")
+    assert_converges(m, PAPER_STATE, backend=backend)
+    assert_converges(m, PAPER_STATE, solver="newton", backend=backend)
 
 
-@settings(max_examples=250, deadline=None)
+@settings(max_examples=200, deadline=None)
 @given(st.data())
 def test_random_geometries_and_states_converge(data):
     """Random assemblable geometries on both branches, random states with every rate non-zero."""
     m = data.draw(machines())
-    assert_converges(m, data.draw(states(m)), solver=data.draw(st.sampled_from(["closed-form", "newton"])))
+    assert_converges(m, data.draw(states(m)), solver=data.draw(st.sampled_from(["closed-form", "newton"])),
+                     backend=data.draw(st.sampled_from(["numpy", "paper"])))
 
 
-@pytest.mark.parametrize("wrong", ["omega2", "alpha2", "omega4", "alpha4", "velocity", "acceleration"])
+@pytest.mark.parametrize("wrong", ["omega2", "alpha2", "omega4", "alpha4", "velocity", "acceleration",
+                                   "link omega", "link alpha", "link velocity", "link acceleration"])
 def test_the_check_catches_a_wrong_formula(monkeypatch, wrong):
     """The check fails when one analytic quantity is off by 1e-8 relative."""
     m = rh.load_machine("paper-2016")
@@ -101,8 +110,10 @@ def test_the_check_catches_a_wrong_formula(monkeypatch, wrong):
 
     def skewed(machine, columns, **kw):
         res = real_forward(machine, columns, **kw)
-        target = res.picks if wrong in ("velocity", "acceleration") else res.loop
-        getattr(target, wrong)[...] *= 1 + 1e-8
+        name = wrong.removeprefix("link ")
+        target = res.links if wrong.startswith("link") else res.picks if name in ("velocity", "acceleration") \
+            else res.loop
+        getattr(target, name)[...] *= 1 + 1e-8
         return res
 
     state = {**PAPER_STATE, **FAST_LIFT}

@@ -6,7 +6,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import roadheader as rh
-from roadheader.head import CuttingHeadFile
+from roadheader.model import CuttingHead, ProfileSection
 from samples import MACHINE
 
 HEAD = """
@@ -80,10 +80,9 @@ def test_helix_angle_is_the_lead_at_the_largest_radius(tmp_path):
 @settings(max_examples=50, deadline=None)
 @given(st.floats(-1.5, 1.5), st.floats(-1.5, 1.5), st.booleans())
 def test_axes_are_unit_and_turned_by_tilt_and_skew(tilt, skew, mirror):
-    spec = CuttingHeadFile.model_validate({
-        "starts": 2, "picks_per_line": 5, "lead": 900.0, "mirror": mirror, "tilt": tilt, "skew": skew,
-        "profile": [{"shape": "cylinder", "z": [100.0, 500.0], "radius": 550.0}]})
-    names, r1, axes = spec.build().generate()
+    head = CuttingHead(2, 5, 900.0, (ProfileSection("cylinder", 100.0, 500.0, 550.0),), mirror=mirror, tilt=tilt,
+                       skew=skew)
+    names, r1, axes = head.picks.names, head.picks.r1, head.picks.axes
     assert len(names) == r1.shape[0] == axes.shape[0] == (20 if mirror else 10)
     np.testing.assert_allclose(np.linalg.norm(axes, axis=-1), 1.0, rtol=1e-14)
     radial = np.stack([r1[:, 0], r1[:, 1], 0 * r1[:, 0]], axis=-1) / 550.0
@@ -103,16 +102,20 @@ def test_explicit_picks_default_to_radial_axes(tmp_path):
 BAD_HEADS = [
     (HEAD.replace("lead = 1800.0", ""), "give the helix as lead"),
     (HEAD.replace("lead = 1800.0", "lead = 0.0"), "lead must be non-zero"),
-    (HEAD.replace("lead = 1800.0", "helix_angle = 2.0"), "0 < |beta| < pi/2"),
+    (HEAD.replace("lead = 1800.0", "helix_angle = 2.0"), "cutting_head.helix_angle: helix_angle = 2 is outside (-1.5708, 1.5708)"),
     (HEAD.replace("z = [400.0, 600.0]", "z = [410.0, 600.0]"), "must meet end to end"),
     (HEAD.replace("radius = [600.0, 500.0]", "radius = 600.0"), "a cone takes radius = [r0, r1]"),
     (HEAD.replace("center = 450.0\n", ""), "center (mm) is given for a sphere"),
     (HEAD.replace("radius = 522.0153254455275", "radius = 100.0"), "does not cover"),
     (HEAD.replace("z = [100.0, 400.0]", "z = [-100.0, 400.0]"), "0 <= z0 < z1"),
-    (HEAD.replace("starts = 3", "starts = 0"), "cutting_head.starts: Input should be greater than or equal to 1"),
+    (HEAD.replace("starts = 3", "starts = 0"), "cutting_head.starts: starts = 0 is outside [1, 10000]"),
     (HEAD.replace("mirror = true", "mirror = true\naxial = [50.0, 700.0]"), "inside the profile's span"),
-    (HEAD.replace('shape = "cylinder"', 'shape = "barrel"'), "cutting_head.profile.0.shape"),
+    (HEAD.replace('shape = "cylinder"', 'shape = "barrel"'), "cutting_head.profile[0].shape: shape='barrel'; valid: 'cylinder', 'cone', 'sphere'"),
     (HEAD.replace("mirror = true", "mirror = true\nhand = 1"), "cutting_head.hand: unknown key; valid keys here: starts"),
+    (HEAD.replace("starts = 3", "starts = 1000000000"), "cutting_head.starts: starts = 1000000000 is outside [1, 10000]"),
+    (HEAD.replace("starts = 3", "starts = 500"), "starts x picks_per_line x 2 (mirror) = 12000 picks; at most 10000"),
+    (HEAD.replace("lead = 1800.0", "lead = 1e300"), "cutting_head.lead: lead = 1e+300 is outside"),
+    (HEAD.replace("radius = 600.0", "radius = 1e300"), "cutting_head.profile[0].r0: r0 = 1e+300 is outside"),
 ]
 
 
@@ -123,9 +126,15 @@ def test_bad_heads(tmp_path, head, message):
     assert message in str(info.value) and "\n" not in str(info.value)
 
 
-def test_pick_on_the_head_axis_needs_an_axis(tmp_path):
-    with pytest.raises(rh.InputError, match="on the head axis has no radial direction"):
-        load(tmp_path, MACHINE.replace("r1 = [0.0, 600.0, -515.0]", "r1 = [0.0, 0.0, -515.0]"))
+def test_a_pick_on_the_head_axis_is_a_point(tmp_path):
+    """Defect 1: a tip on the head axis (the head centre, the end of the head) has its axis along the head
+    axis, outwards, and fk works for it."""
+    m = load(tmp_path, MACHINE.replace("r1 = [0.0, 600.0, -515.0]", "r1 = [0.0, 0.0, -515.0]"))
+    np.testing.assert_array_equal(m.axes[1], [0.0, 0.0, -1.0])
+    res = rh.forward(m, {"l_Y": [2150.0], "l_S": [1600.0], "theta1": [0.2], "theta3": [0.7], "omega3": [2.1]})
+    assert np.isfinite(res.picks.position).all()
+    centre = load(tmp_path, MACHINE.replace("r1 = [0.0, 600.0, -515.0]", "r1 = [0.0, 0.0, 0.0]"))
+    np.testing.assert_array_equal(centre.axes[1], [0.0, 0.0, 1.0])
 
 
 def test_a_head_machine_runs_and_its_mirror_is_symmetric_at_zero_slew():

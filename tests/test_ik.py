@@ -8,8 +8,9 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 import roadheader as rh
-from roadheader.ik import UnreachableTargetError, face_inverse, inverse, pick_point
-from roadheader.workspace import face_view, head_centre
+from samples import with_picks
+from roadheader.kinematics.inverse import UnreachableTargetError, face_inverse, inverse, pick_point
+from roadheader.cutting.workspace import face_view, head_centre
 from strategies import machines, states
 
 PAPER = rh.load_machine("paper-2016")
@@ -18,7 +19,7 @@ LIMITED = rh.load_machine("transverse-72")
 
 def o3_machine(m):
     """The same machine with one 'pick' at O3, so that forward gives O3."""
-    return dataclasses.replace(m, r1=np.zeros((1, 3)), pick_names=("O3",), pick_axes=None, head=None)
+    return with_picks(m, np.zeros((1, 3)), ("O3",))
 
 
 @settings(max_examples=150, deadline=None)

@@ -8,14 +8,28 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import roadheader as rh
-from roadheader.kinematics import OUTPUT_NAMES
-from roadheader.picks import PickMotion
+from samples import with_picks
+from roadheader.kinematics.forward import OUTPUT_NAMES
+from roadheader.kinematics.reference import PickMotion
+from roadheader.model.rotations import wrap_angle
 from strategies import l_Y_at, machines, states
 
 RTOL = 1e-12
 
 
 POSES = ("theta1", "theta2", "theta4", "x", "y", "z")
+
+
+#: A vector component is compared on the scale of its whole vector (a component that cancels to ~0 has no
+#: scale of its own), an angle on pi.
+GROUP = {p + c: tuple(p + k for k in "xyz") for p in ("", "v", "a") for c in "xyz"}
+
+
+def _scale(res, name):
+    if name in ("theta1", "theta2", "theta4"):
+        return np.pi
+    values = np.stack([res[k] for k in GROUP[name]]) if name in GROUP else res[name]
+    return np.nanmax(np.abs(values)) if np.isfinite(values).any() else 0.0
 
 
 def assert_same(a, b, rtol_rates=RTOL):
@@ -26,8 +40,10 @@ def assert_same(a, b, rtol_rates=RTOL):
     for name in OUTPUT_NAMES:
         x, y = a[name], b[name]
         np.testing.assert_array_equal(np.isnan(x), np.isnan(y), err_msg=name)
-        scale = np.nanmax(np.abs(y)) if np.isfinite(y).any() else 0.0
+        scale = _scale(b, name)
         tol = RTOL if name in POSES else rtol_rates
+        if name in ("theta1", "theta2", "theta4"):  # the same angle may be written -pi + 1 ulp or pi
+            x, y = wrap_angle(x - y), np.where(np.isnan(y), np.nan, 0.0)
         np.testing.assert_allclose(x, y, rtol=0, atol=tol * scale + 1e-300, equal_nan=True, err_msg=name)
     np.testing.assert_array_equal(a.bad, b.bad)
 
@@ -68,8 +84,7 @@ def test_row_errors_agree():
 
 def test_two_threads_and_out_buffers():
     m = rh.load_machine("paper-2016")
-    m = dataclasses.replace(m, r1=np.tile(m.r1, (32, 1)) + np.arange(96).reshape(32, 3),
-                            pick_names=tuple(map(str, range(32))))
+    m = with_picks(m, np.tile(m.r1, (32, 1)) + np.arange(96).reshape(32, 3))
     n = 2000
     cols = {"l_Y": np.linspace(2000, 2300, n), "l_Y_dot": 2.0, "l_S": np.linspace(1500, 1700, n), "l_S_dot": 1.0,
             "theta1": np.linspace(-1, 1, n), "omega1": 0.01, "theta3": np.linspace(0, 50, n), "omega3": 2.1}

@@ -8,17 +8,18 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import roadheader as rh
-from roadheader.loop import loop_constants
-from roadheader.machine import Limits
-from roadheader.simulation import iter_chunks
-from roadheader.rotations import Ry, Rz, apply
+from samples import with_picks
+from roadheader.model.machine import Limits
+from roadheader.motion.profiles import ConstantRate
+from roadheader.motion.simulation import iter_chunks
+from roadheader.model.rotations import Ry, Rz, apply
 from strategies import l_Y_at, machines, states
 
 PAPER = rh.load_machine("paper-2016")
 
 
 def test_shapes():
-    m = dataclasses.replace(PAPER, pick_names=("a", "b", "c"), r1=np.array([[79.0, 591, 515], [0, 600, 0], [1, 2, 3]]))
+    m = with_picks(PAPER, [[79.0, 591, 515], [0, 600, 0], [1, 2, 3]], ("a", "b", "c"))
     n = 7
     res = rh.forward(m, {"l_Y": np.linspace(2096, 2200, n), "l_S": 1538.0, "H": np.zeros(n), "omega3": 2.1})
     assert res["theta2"].shape == (n,) and res["omega4"].shape == (n,)
@@ -53,7 +54,7 @@ def test_frame_conventions(data):
 def test_zero_pose_is_a_plain_sum():
     """At theta1 = theta2 = theta3 = 0 all frames coincide: r = (l_Z + l_J + l_S) e1 + r2 + r1."""
     g = PAPER.geometry
-    l_Y0 = float(np.linalg.norm(loop_constants(g).d + g.r3))  # the cylinder length at theta2 = 0
+    l_Y0 = float(np.linalg.norm(g.loop.d + g.r3))  # the cylinder length at theta2 = 0
     res = rh.forward(PAPER, {"l_Y": [l_Y0], "l_S": [1000.0], "theta1": [0.0]})
     assert abs(res["theta2"][0]) < 1e-12
     np.testing.assert_allclose(res.picks.position[0, 0], [1270 + 696 + 1000 + 1360 + 79, 165 + 591, 515], atol=1e-9)
@@ -109,7 +110,7 @@ def test_nan_mode_blanks_only_what_depends_on_the_bad_value():
 
 
 def test_limits():
-    m = dataclasses.replace(PAPER, limits=Limits(l_Y=(2000.0, 2300.0), l_S=(1500.0, 2000.0), H=(-750.0, 750.0)))
+    m = PAPER.replace(limits=Limits(l_Y=(2000.0, 2300.0), l_S=(1500.0, 2000.0), H=(-750.0, 750.0)))
     ok = {"l_Y": [2100.0], "l_S": [1538.0], "H": [0.0]}
     rh.forward(m, ok)
     for key, value, unit in (("l_Y", 2350.0, "mm"), ("l_S", 1400.0, "mm"), ("H", 800.0, "mm")):
@@ -127,12 +128,8 @@ def test_limits():
 @given(machines(), st.integers(1, 9))
 def test_chunked_simulation_equals_unsplit(m, chunk):
     """A run evaluated in chunks of any size gives bit-identical results."""
-    c = rh.scenario.scenario_from_file_data({
-        "name": "c", "duration": 1.0, "dt": 0.1,
-        "actuators": {"theta1": {"profile": "constant-rate", "rate": 0.1},
-                      "l_Y": {"profile": "hold", "value": float(l_Y_at(m, 0.3))},
-                      "l_S": {"profile": "constant-rate", "start": 100.0, "rate": 10.0},
-                      "theta3": {"profile": "constant-rate", "rate": 2.0}}}, "test")
+    c = rh.Scenario("c", 1.0, 0.1, {"theta1": ConstantRate(rate=0.1), "l_Y": ConstantRate(float(l_Y_at(m, 0.3))),
+                                    "l_S": ConstantRate(100.0, 10.0), "theta3": ConstantRate(rate=2.0)})
     whole = rh.simulate(m, c)
     parts = list(iter_chunks(m, c, chunk_states=chunk))
     assert [p.t.size for p in parts[:-1]] == [chunk] * (len(parts) - 1)
@@ -143,7 +140,7 @@ def test_chunked_simulation_equals_unsplit(m, chunk):
 
 def test_simulation_error_names_the_time():
     s = rh.load_scenario("paper-2016")
-    tight = dataclasses.replace(PAPER, limits=Limits(l_Y=(2000.0, 2200.0)))
+    tight = PAPER.replace(limits=Limits(l_Y=(2000.0, 2200.0)))
     with pytest.raises(rh.LimitError) as info:
         rh.simulate(tight, s)
     assert "at t = " in str(info.value) and info.value.index > 0

@@ -8,10 +8,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import roadheader as rh
-from roadheader.loop import (
-    SINGULAR_TOLERANCE, cylinder_angle, loop_constants, solve_loop, theta2_closed_form, theta2_newton,
+from roadheader.kinematics.loop import (
+    SINGULAR_TOLERANCE, cylinder_angle, solve_loop, theta2_closed_form, theta2_newton,
 )
-from roadheader.rotations import Rz, apply, wrap_angle
+from roadheader.model.rotations import Rz, apply, wrap_angle
 from strategies import l_Y_at, machines
 
 PAPER = rh.load_machine("paper-2016")
@@ -38,7 +38,7 @@ def test_paper_reachable_interval():
 
 def test_all_positive_printed_signs_cannot_assemble_2096():
     """MODEL.md: with every printed value positive, l_Y ranges over [288, 1308] mm (truncated: 288.12, 1308.91)."""
-    g = dataclasses.replace(PAPER.geometry, r3=np.array([20.0, 510.0, 0.0]), r4=np.array([618.0, 461.0, 0.0]))
+    g = PAPER.geometry.replace(r3=np.array([20.0, 510.0, 0.0]), r4=np.array([618.0, 461.0, 0.0]))
     lo, hi = rh.reachable_interval(g)
     assert int(lo) == 288 and int(hi) == 1308
     with pytest.raises(rh.UnreachableError):
@@ -63,7 +63,7 @@ def test_solution_closes_the_loop(data):
     l_Y = l_Y_at(m, np.array(data.draw(st.lists(st.floats(-0.999, 0.999), min_size=1, max_size=10))))
     g = m.geometry
     theta2 = theta2_closed_form(g, l_Y)
-    o5 = loop_constants(g).d + apply(Rz(theta2), g.r3)
+    o5 = g.loop.d + apply(Rz(theta2), g.r3)
     np.testing.assert_allclose(np.linalg.norm(o5, axis=-1), l_Y, rtol=1e-12)
     theta4 = cylinder_angle(g, theta2)
     np.testing.assert_allclose(apply(Rz(theta4), [1.0, 0, 0]) * l_Y[:, None], o5, atol=1e-9 * l_Y.max())
@@ -74,9 +74,9 @@ def test_solution_closes_the_loop(data):
 def test_the_two_branches_mirror_about_phi(m):
     """The other assembly mode is the reflection of theta2 about phi: theta2' = 2 phi - theta2."""
     g = m.geometry
-    c = loop_constants(g)
-    other = dataclasses.replace(g, theta2_guess=float(wrap_angle(2 * c.phi - g.theta2_guess)))
-    assert loop_constants(other).branch == -c.branch
+    c = g.loop
+    other = g.replace(theta2_guess=float(wrap_angle(2 * c.phi - g.theta2_guess)))
+    assert other.loop.branch == -c.branch
     l_Y = l_Y_at(m, np.linspace(-0.99, 0.99, 50))
     a, b = theta2_closed_form(g, l_Y), theta2_closed_form(other, l_Y)
     assert np.max(np.abs(wrap_angle(a + b - 2 * c.phi))) < 1e-12
@@ -93,7 +93,7 @@ def test_branch_is_continuous_and_monotone_over_the_full_stroke(m):
     steps = wrap_angle(np.diff(theta2))
     assert np.all(steps > 0) or np.all(steps < 0)
     assert np.max(np.abs(steps)) < 2 * np.pi / 4000  # a branch switch would jump by up to 2 pi
-    c = loop_constants(g)
+    c = g.loop
     other = wrap_angle(2 * c.phi - theta2)
     assert np.all(np.abs(wrap_angle(theta2 - g.theta2_guess)) <= np.abs(wrap_angle(other - g.theta2_guess)) + 1e-12)
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import roadheader as rh
-from roadheader.machine import describe_machine
+from roadheader.runs.machine import describe_machine
 from samples import MACHINE
 
 VALID = MACHINE + "[limits]\nl_Y = [1900.0, 2400.0]\n"
@@ -45,14 +45,14 @@ def test_describe_machine(tmp_path):
 BAD = [
     ("nonexistent", "no such file or preset"),
     ("name = ", "not valid TOML"),
-    (VALID.replace("l_J = 696.0", "l_J = 696.0\nl_K = 1.0"), "geometry.l_K: unknown key; valid keys here: l_Z, l_J"),
+    (VALID.replace("l_J = 696.0", "l_J = 696.0\nl_K = 1.0"), "geometry.l_K: unknown key; did you mean 'l_Z'? valid keys here: l_Z, l_J"),
     (VALID.replace('name = "two-picks"\n', ""), "name: missing required key"),
     (VALID.replace("l_Z = 1270.0\n", ""), "geometry.l_Z: missing required key; expected: O1 -> O2"),
     (VALID.replace("r2 = [1360.0, 165.0, 0.0]", "r2 = [1360.0, 165.0]"), "geometry.r2: List should have at least 3"),
     (VALID.replace("l_J = 696.0", 'l_J = "696"'), "geometry.l_J: Input should be a valid number"),
     (VALID.replace("l_J = 696.0", "l_J = nan"), "geometry.l_J: Input should be a finite number"),
-    (VALID.replace("l_J = 696.0", "l_J = -1.0"), "geometry.l_J: Input should be greater than 0"),
-    (VALID.replace("pinion_radius = 1500.0", "pinion_radius = 0.0"), "geometry.pinion_radius: Input should be greater than 0"),
+    (VALID.replace("l_J = 696.0", "l_J = -1.0"), "geometry.l_J: l_J = -1 is outside (0, 1e+06]"),
+    (VALID.replace("pinion_radius = 1500.0", "pinion_radius = 0.0"), "geometry.pinion_radius: pinion_radius = 0 is outside [0.001, 1e+06]"),
     (VALID.replace("r4 = [-618.0, -461.0, 0.0]", "r4 = [-618.0, -461.0, 5.0]"), "r3[2] must equal r4[2]"),
     (VALID.replace("l_Y = [1900.0, 2400.0]", "l_Y = [2400.0, 1900.0]"), "min < max"),
     (VALID.replace("l_Y = [1900.0, 2400.0]", "H = [0.0, 1.0]\ntheta1 = [0.0, 1.0]"), "not both"),

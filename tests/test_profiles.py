@@ -6,8 +6,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 import roadheader as rh
-from roadheader.profiles import ConstantRate, Trapezoid
-from roadheader.simulation import actuator_states
+from roadheader.motion.profiles import ConstantRate, Trapezoid
+from roadheader.motion.simulation import actuator_states
 
 f = st.floats
 
@@ -119,7 +119,7 @@ BAD_SCENARIOS = [
     (SCENARIO.replace("value = 2100.0", "value = 2100.0\nrate = 1.0"), "actuators.l_Y.rate: unknown key; valid keys here: profile, value"),
     (SCENARIO.replace("[actuators.theta1]", "[actuators.theta9]"), "actuators.theta9: unknown key"),
     (SCENARIO.replace("[actuators.theta1]", "[actuators.H]\nprofile = \"hold\"\nvalue = 0.0\n[actuators.theta1]"), "exactly one slew"),
-    (SCENARIO.replace("dt = 0.5", "dt = 0.0"), "dt: Input should be greater than 0"),
+    (SCENARIO.replace("dt = 0.5", "dt = 0.0"), "dt: dt = 0 is outside (0, inf]"),
     (SCENARIO.replace("dt = 0.5", "dt = 3.0"), "longer than duration"),
     (SCENARIO.replace("t_decel = 0.5", "t_decel = 0.0"), "t_decel: Input should be greater than 0"),
     (SCENARIO.replace("value = 2100.0", 'value = "2100"'), "actuators.l_Y.value: Input should be a valid number"),

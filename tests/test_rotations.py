@@ -4,7 +4,7 @@ import numpy as np
 from hypothesis import given
 from hypothesis import strategies as st
 
-from roadheader.rotations import Ry, Rz, Sy, Sz, apply, wrap_angle
+from roadheader.model.rotations import Ry, Rz, Sy, Sz, apply, wrap_angle
 
 angles = st.floats(-10, 10, allow_nan=False)
 

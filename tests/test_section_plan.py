@@ -1,6 +1,5 @@
 """Sections, the workspace envelope and coverage, and the cutting-path planner."""
 
-import dataclasses
 import tomllib
 from importlib import resources
 
@@ -9,11 +8,14 @@ import pytest
 import shapely
 
 import roadheader as rh
-from roadheader.machine import Limits, machine_from_file_data
-from roadheader.plan import plan_coverage, plan_section, sync_move
-from roadheader.section import arch, load_section, section_from_file_data
-from roadheader.simulation import actuator_states
-from roadheader.workspace import envelope, face_view, head_centre, outlines, section_coverage
+from roadheader.cutting.plan import plan_coverage, plan_section, sync_move
+from roadheader.cutting.section import arch
+from roadheader.io.loaders import load_section
+from roadheader.io.schemas.machine import machine_from_file_data
+from roadheader.io.schemas.section import section_from_file_data
+from roadheader.model import Limits
+from roadheader.motion.simulation import actuator_states
+from roadheader.cutting.workspace import envelope, face_view, head_centre, outlines, section_coverage
 
 LIMITED = rh.load_machine("transverse-72")
 
@@ -49,7 +51,7 @@ def test_polygon_from_file(tmp_path):
     ({"shape": "arch", "width": 4.0, "wall_height": 1.0, "rise": 3.0}, "exceeds half the width"),
     ({"shape": "polygon", "points": [[0, 0], [1, 1], [1, 0], [0, 1]]}, "not a simple closed outline"),
     ({"shape": "circle", "width": 1.0}, "profile.shape"),
-    ({"shape": "rectangle", "width": -4.0, "height": 3.0}, "profile.width: Input should be greater than 0"),
+    ({"shape": "rectangle", "width": -4.0, "height": 3.0}, "profile.width: width = -4 is outside (0, 1e+06]"),
 ])
 def test_bad_sections(profile, message):
     with pytest.raises(rh.InputError) as info:
@@ -71,12 +73,12 @@ def test_section_inside_the_envelope_is_fully_covered():
 def cylinder_machine():
     """Two cylindrical heads (z 100..700 and mirror, radius 600), the slew and sleeve all but fixed: the face-view
     envelope is exactly two rectangles 600 wide, from the lowest to the highest O3 height, +-600."""
-    text = (resources.files("roadheader") / "presets" / "transverse-72.machine.toml").read_text()
+    text = (resources.files("roadheader.io") / "presets" / "transverse-72.machine.toml").read_text()
     text = text[:text.index("[cutting_head]")] + (
         '[cutting_head]\nstarts = 3\npicks_per_line = 12\nlead = 1800.0\nmirror = true\n'
         '[[cutting_head.profile]]\nshape = "cylinder"\nz = [100.0, 700.0]\nradius = 600.0\n')
     m = machine_from_file_data(tomllib.loads(text), "cylinder")
-    return dataclasses.replace(m, limits=Limits(H=(-1e-6, 1e-6), l_Y=(1800.0, 2200.0), l_S=(1600.0, 1600.0 + 1e-6)))
+    return m.replace(limits=Limits(H=(-1e-6, 1e-6), l_Y=(1800.0, 2200.0), l_S=(1600.0, 1600.0 + 1e-6)))
 
 
 def test_uncut_area_of_an_oversized_rectangle_is_exact_to_one_percent():
@@ -152,5 +154,5 @@ def test_plan_errors():
         plan_section(LIMITED, section({"shape": "rectangle", "width": 1000.0, "height": 1000.0}))
     with pytest.raises(rh.InputError, match="plan.l_S = 5000 mm is outside"):
         plan_section(LIMITED, section({"shape": "rectangle", "width": 4500.0, "height": 3500.0}, plan={"l_S": 5000.0}))
-    with pytest.raises(rh.InputError, match=r"\[plan\]: step"):
+    with pytest.raises(rh.InputError, match=r"test.toml: plan.step: step = -1 is outside"):
         plan_section(LIMITED, section({"shape": "rectangle", "width": 4500.0, "height": 3500.0}, plan={"step": -1.0}))

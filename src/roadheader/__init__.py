@@ -1,23 +1,63 @@
-"""roadheader: kinematics of horizontal-axis roadheaders (Bai, Ma, Ge 2016, reconstructed in MODEL.md)."""
+"""roadheader: kinematics, cutting loads and dynamics of horizontal-axis roadheaders.
 
-from .errors import (
-    ConvergenceError, InputError, LimitError, NonFiniteError, ProfileError, RoadheaderError, RowError,
-    SingularPoseError, UnreachableError,
-)
-from .kinematics import ForwardResult, States, forward, make_states
-from .loop import reachable_interval, solve_loop
-from .machine import Geometry, Limits, Machine, load_machine
-from .ik import UnreachableTargetError, inverse
-from .plan import plan_section
-from .scenario import Scenario, load_scenario
-from .section import Section, load_section
-from .simulation import Simulation, simulate
+The model is Bai, Ma, Ge (2016), as reconstructed in docs/MODEL.md.  ``import roadheader as rh`` gives the
+public API below; each name is imported from its subpackage on first use, so that ``import roadheader`` (and
+the command line's start) does not load numba, matplotlib or Dask until they are needed.
 
-__version__ = "0.1.0"
+Layout (imports flow one way, from the model outwards):
 
-__all__ = [
-    "ConvergenceError", "ForwardResult", "Geometry", "InputError", "LimitError", "Limits", "Machine",
-    "NonFiniteError", "ProfileError", "RoadheaderError", "RowError", "SingularPoseError", "States", "UnreachableError",
-    "Scenario", "Section", "Simulation", "UnreachableTargetError", "forward", "inverse", "load_section", "plan_section", "load_machine", "load_scenario", "make_states", "reachable_interval",
-    "simulate", "solve_loop",
-]
+- :mod:`roadheader.model` -- rotations, geometry, picks and heads, limits, mass properties
+- :mod:`roadheader.kinematics` -- the loop, the chain of links, the compiled kernel, forward and inverse
+- :mod:`roadheader.motion` -- motion profiles, scenarios, simulation
+- :mod:`roadheader.cutting` -- sections, workspace, planning, rock, cutting loads
+- :mod:`roadheader.dynamics` -- inverse dynamics of the cutting part
+- :mod:`roadheader.sweeps` -- design studies on Dask
+- :mod:`roadheader.io` -- file schemas, presets, tables, atomic outputs
+- :mod:`roadheader.viz` -- figures, the 3-D scene, the interactive view
+- :mod:`roadheader.runs` -- whole jobs (what each command does), :mod:`roadheader.cli` -- the command line
+"""
+
+from __future__ import annotations
+
+import importlib
+
+__version__ = "0.2.0"
+
+#: Public name -> the module that defines it.
+_WHERE = {
+    **dict.fromkeys(("ConvergenceError", "InputError", "LimitError", "NonFiniteError", "OutOfBoundsError",
+                     "ProfileError", "RoadheaderError", "RowError", "SingularPoseError", "SizeError",
+                     "UnreachableError"), "roadheader.errors"),
+    **dict.fromkeys(("BODY_NAMES", "CuttingHead", "Dynamics", "Geometry", "Limits", "Machine", "Picks",
+                     "ProfileSection", "RigidBody"), "roadheader.model"),
+    **dict.fromkeys(("ForwardResult", "States", "forward", "make_states"), "roadheader.kinematics.forward"),
+    **dict.fromkeys(("reachable_interval", "solve_loop"), "roadheader.kinematics.loop"),
+    **dict.fromkeys(("LinkMotion", "link_motion"), "roadheader.kinematics.chain"),
+    **dict.fromkeys(("Data", "Model", "forward_kinematics"), "roadheader.kinematics.model"),
+    **dict.fromkeys(("PickMotion",), "roadheader.kinematics.reference"),
+    **dict.fromkeys(("UnreachableTargetError", "inverse"), "roadheader.kinematics.inverse"),
+    **dict.fromkeys(("Scenario",), "roadheader.motion.scenario"),
+    **dict.fromkeys(("Simulation", "simulate"), "roadheader.motion.simulation"),
+    **dict.fromkeys(("Section",), "roadheader.cutting.section"),
+    **dict.fromkeys(("plan_section",), "roadheader.cutting.plan"),
+    **dict.fromkeys(("Rock",), "roadheader.cutting.rock"),
+    **dict.fromkeys(("CuttingLoads", "cutting_loads"), "roadheader.cutting.loads"),
+    **dict.fromkeys(("InverseDynamics", "inverse_dynamics"), "roadheader.dynamics.inverse"),
+    **dict.fromkeys(("Study", "load_study", "sweep"), "roadheader.sweeps"),
+    **dict.fromkeys(("load_machine", "load_rock", "load_scenario", "load_section"), "roadheader.io.loaders"),
+}
+
+__all__ = sorted(_WHERE) + ["__version__"]
+
+
+def __getattr__(name: str):
+    module = _WHERE.get(name)
+    if module is None:
+        raise AttributeError(f"module 'roadheader' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return __all__

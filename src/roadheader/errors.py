@@ -2,11 +2,14 @@
 
 The CLI prints ``error: <message>`` and exits with status 2 for any
 :class:`RoadheaderError`; library users catch the subclass they care about.
+:class:`InputError` is also a :class:`ValueError`, so ``except ValueError``
+keeps working for callers who do not know this package's classes.
 """
 
 from __future__ import annotations
 
 import copy
+import re
 
 import numpy as np
 
@@ -16,11 +19,29 @@ class RoadheaderError(Exception):
 
 
 class InputError(RoadheaderError, ValueError):
-    """A file, key, column or value is missing, malformed or out of its valid range."""
+    """A file, key, column, argument or value is missing, malformed or out of its valid range.
+
+    ``key`` (optional) names the offending key or argument, so that a caller that knows the
+    file can locate the message (``geometry.r3``).
+    """
+
+    def __init__(self, message: str, *, key: str | None = None):
+        super().__init__(message)
+        self.key = key
+
+    def located(self, prefix: str) -> InputError:
+        """The same error with ``prefix`` (a file, a table) before its message."""
+        new = copy.copy(self)
+        new.args = (f"{prefix}{self.args[0]}",)
+        return new
 
 
 class ProfileError(InputError):
     """A motion profile is inconsistent or incomplete (e.g. an over-specified trapezoid that disagrees)."""
+
+
+class SizeError(InputError):
+    """A run, grid or table would be larger than this machine can hold or write in reasonable time."""
 
 
 class RowError(RoadheaderError):
@@ -46,7 +67,11 @@ class RowError(RoadheaderError):
 
 
 class NonFiniteError(RowError, InputError):
-    """A state value is NaN, infinite or empty; ``key`` names the quantity."""
+    """A state value is NaN, infinite or empty, or a result overflowed; ``key`` names the quantity."""
+
+
+class OutOfBoundsError(RowError, InputError):
+    """A state value is finite but beyond any magnitude a machine can have (:mod:`roadheader.model.bounds`)."""
 
 
 class LimitError(RowError, InputError):
@@ -92,3 +117,12 @@ def settle(issues: list, errors: str, n: int) -> np.ndarray:
     if errors == "raise":
         raise min((err for _, err in issues), key=lambda err: err.index)
     return np.logical_or.reduce([mask for mask, _ in issues])
+
+
+_CONTROL = re.compile(r"[\x00-\x1f\x7f-\x9f\u2028\u2029]")
+
+
+def one_line(text: str) -> str:
+    """``text`` with every control character (newline, carriage return, escape, ...) written as an escape,
+    so that a message quoting a user's value stays on one line."""
+    return _CONTROL.sub(lambda m: m.group().encode("unicode_escape").decode("ascii"), text)

@@ -1,0 +1,316 @@
+"""Tables in and out: the CSVs ``fk`` and ``ik`` read, results files ``view`` reads, pick-force files, and the
+CSV and Parquet writers every command writes with.  No kinematics here.
+
+Output formats.  CSV: a header row, then one line per row; floats are the shortest text that reads back to
+the same double, always with a decimal point or an exponent (``1.0``, ``0.1``, ``1e+20``), so that pandas,
+polars and duckdb read every float column as floats whatever its values; NaN is ``nan``; text is quoted
+only where it must be (a comma, quote or line break), cell by cell.  Parquet: the same columns, floats as
+float64, ``pick`` dictionary-encoded.  Both stream chunk by chunk through pyarrow's C++ (bounded memory).
+"""
+
+from __future__ import annotations
+
+import csv
+import difflib
+import functools
+import os
+from concurrent.futures import ThreadPoolExecutor
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.compute as pc
+import pyarrow.parquet as pq
+
+from ..errors import InputError
+from .staging import OutputError
+
+FORMATS = ("csv", "parquet")
+_SUFFIXES = {".csv": "csv", ".parquet": "parquet", ".pq": "parquet"}
+#: Input CSVs larger than this are refused (a 10^7-row log of 12 states is about 1.5 GB).
+MAX_CSV_BYTES = 1 << 32
+
+
+@dataclass(frozen=True)
+class CsvTable:
+    """A CSV read for ``fk`` / ``ik``: its ``header``, the raw ``cells`` of each row (kept verbatim for the
+    output), the ``numeric`` columns parsed to float ``(n_rows,)`` arrays (empty cells are NaN) and the
+    ``warnings`` to show."""
+
+    path: str
+    header: tuple[str, ...]
+    cells: list[list[str]]
+    numeric: dict[str, np.ndarray]
+    warnings: tuple[str, ...] = ()
+
+    @property
+    def n_rows(self) -> int:
+        return len(self.cells)
+
+    def column(self, name: str) -> list[str]:
+        k = self.header.index(name)
+        return [row[k] for row in self.cells]
+
+    def as_numbers(self, name: str) -> np.ndarray | None:
+        """A column as float64 if every non-empty cell of it is a number, else None."""
+        if name in self.numeric:
+            return self.numeric[name]
+        try:
+            return np.array([float(x) if x.strip() else np.nan for x in self.column(name)])
+        except ValueError:
+            return None
+
+
+def _loose(name: str) -> str:
+    return name.replace("_", "").replace(" ", "").lower()
+
+
+def near_miss(name: str, valid: Sequence[str]) -> str | None:
+    """The valid name ``name`` is probably a misspelling of (case, underscores, a letter or two), or None."""
+    loose = {_loose(v): v for v in valid}
+    if _loose(name) in loose:
+        return loose[_loose(name)]
+    close = difflib.get_close_matches(name, valid, n=1, cutoff=0.8)
+    return close[0] if close else None
+
+
+def read_table_csv(path: str | Path, required: Sequence[str], numeric: Sequence[str], what: str) -> CsvTable:
+    """Read a CSV (header row; columns in any order; columns not in ``numeric`` kept as text).
+
+    ``numeric`` columns are parsed to float arrays; ``required`` ones must be present.  A column that is a
+    near miss of a numeric name (``l_S_dott``, ``H_dt``) is an error when the name it misses is absent
+    (its values would otherwise be silently taken as 0), and a warning when it is present.
+
+    Raises :class:`InputError` naming the file, and the row (1 = first data row,
+    line numbers counted from the header as line 1) and column, for: a missing or
+    unreadable file, no header, duplicate or empty column names, ragged rows, no
+    data rows, or a numeric cell that is not a number.  Empty cells become NaN and are
+    reported later, per row, by the computation.
+    """
+    source = str(path)
+    try:
+        if Path(path).stat().st_size > MAX_CSV_BYTES:
+            raise InputError(f"{source}: larger than {MAX_CSV_BYTES / 1e9:.3g} GB; split it")
+        with open(path, newline="", encoding="utf-8-sig") as f:
+            rows = list(csv.reader(f))
+    except FileNotFoundError:
+        raise InputError(f"{source}: no such file; give a CSV of {what} with a header row") from None
+    except IsADirectoryError:
+        raise InputError(f"{source}: is a directory; give a CSV of {what}") from None
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raise InputError(f"{source}: cannot read as a UTF-8 CSV file: {exc}") from None
+    rows = [r for r in rows if any(cell.strip() for cell in r)]
+    if not rows:
+        raise InputError(f"{source}: empty file; need a header row naming the columns, then data rows")
+    header = tuple(name.strip() for name in rows[0])
+    if "" in header:
+        raise InputError(f"{source}: line 1: column {header.index('') + 1} has no name; every column needs one")
+    dupes = sorted({h for h in header if header.count(h) > 1})
+    if dupes:
+        raise InputError(f"{source}: line 1: duplicate column(s) {', '.join(dupes)}; each name once")
+    cells = rows[1:]
+    if not cells:
+        raise InputError(f"{source}: no data rows after the header")
+    for i, row in enumerate(cells, start=1):
+        if len(row) != len(header):
+            raise InputError(f"{source}: row {i} (line {i + 1}) has {len(row)} cells; the header has {len(header)}")
+    missing = [k for k in required if k not in header]
+    if missing:
+        raise InputError(f"{source}: line 1: missing required column(s) {', '.join(missing)}; "
+                         f"have {', '.join(header)}")
+    warnings = []
+    for h in header:
+        if h in numeric:
+            continue
+        meant = near_miss(h, numeric)
+        if meant is None:
+            continue
+        if meant not in header:
+            raise InputError(f"{source}: line 1: column {h!r} looks like a misspelling of {meant!r}, which is "
+                             f"absent (its values would be taken as 0); rename it to {meant!r}, or to something "
+                             "unlike any state name if it is another quantity")
+        warnings.append(f"{source}: column {h!r} is not one of the numeric columns and is carried through "
+                        f"unchanged; did you mean {meant!r}?")
+    values = {}
+    for col, name in enumerate(header):
+        if name not in numeric:
+            continue
+        texts = [row[col].strip() for row in cells]
+        try:
+            values[name] = np.array([float(x) if x else np.nan for x in texts])
+        except ValueError:
+            i = next(i for i, x in enumerate(texts) if x and not _is_float(x))
+            raise InputError(f"{source}: row {i + 1} (line {i + 2}), column {name}: {texts[i]!r:.40} is not a "
+                             "number") from None
+    return CsvTable(source, header, cells, values, tuple(warnings))
+
+
+def _is_float(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def output_format(path: str | Path, given: str | None) -> str:
+    """``given`` if set, else the format named by ``path``'s extension; :class:`InputError` if neither says."""
+    if given is not None:
+        if given not in FORMATS:
+            raise InputError(f"format {given!r}; valid: {', '.join(FORMATS)}")
+        return given
+    fmt = _SUFFIXES.get(Path(path).suffix.lower())
+    if fmt is None:
+        raise InputError(f"{path}: cannot tell the output format from the extension; "
+                         f"use .csv or .parquet, or --format {'|'.join(FORMATS)}")
+    return fmt
+
+
+def column(values) -> pa.Array:
+    """A table column: numbers as float64 (or int64, bool), text as string, as given."""
+    if isinstance(values, pa.Array):
+        return values
+    a = np.asarray(values)
+    if a.dtype.kind == "f":
+        return pa.array(a.astype(np.float64, copy=False))
+    if a.dtype.kind in "iub":
+        return pa.array(a)
+    return pa.array([str(v) for v in values], type=pa.string())
+
+
+def _csv_text(array: pa.Array) -> pa.Array:
+    """One column as CSV cells (module docstring: floats keep a decimal point, text is quoted where needed)."""
+    t = array.type
+    if pa.types.is_dictionary(t):
+        return _csv_text(array.dictionary).take(array.indices)
+    if pa.types.is_floating(t):
+        text = pc.cast(array.cast(pa.float64()), pa.string())
+        # Whole numbers print without a point ("1", "-0"); give those cells one, so readers see a float.
+        whole = pc.fill_null(pc.match_substring_regex(text, "^-?[0-9]+$"), False)
+        if not pc.any(whole).as_py():
+            return text
+        return pc.replace_with_mask(text, whole, pc.binary_join_element_wise(pc.filter(text, whole), ".0", ""))
+    if pa.types.is_string(t) or pa.types.is_large_string(t):
+        needs = pc.match_substring_regex(array, '[,"\r\n]')
+        quoted = pc.binary_join_element_wise('"', pc.replace_substring(array, '"', '""'), '"', "")
+        return pc.fill_null(pc.if_else(needs, quoted, array), "")
+    return pc.fill_null(pc.cast(array, pa.string()), "")
+
+
+@functools.cache
+def _pool() -> ThreadPoolExecutor:
+    return ThreadPoolExecutor(max_workers=os.cpu_count() or 1, thread_name_prefix="roadheader-csv")
+
+
+def csv_header(names: Sequence[str]) -> str:
+    return ",".join(f'"{n.replace(chr(34), chr(34) * 2)}"' if any(c in n for c in ',"\r\n') else n
+                    for n in names) + "\n"
+
+
+class TableWriter:
+    """Streams tables of one schema to a CSV or Parquet file, chunk by chunk (module docstring).
+
+    Use it on a staged path (:class:`~roadheader.io.staging.Outputs`) so that a failed run leaves no file.
+    A write that fails (disk full, file too large) is an :class:`~roadheader.io.staging.OutputError`
+    naming the file.
+    """
+
+    def __init__(self, path: str | Path, fmt: str, shown: str | Path | None = None):
+        if fmt not in FORMATS:
+            raise InputError(f"format {fmt!r}; valid: {', '.join(FORMATS)}")
+        self.path, self.fmt, self.shown = Path(path), fmt, Path(shown or path)
+        self._writer = None
+        self._names: tuple[str, ...] | None = None
+
+    def write(self, columns: Mapping[str, object]) -> None:
+        table = pa.table({k: column(v) for k, v in columns.items()})
+        try:
+            if self._writer is None:
+                self._open(table)
+            elif tuple(table.column_names) != self._names:
+                raise InputError(f"{self.shown}: a later chunk has the columns {table.column_names}, not "
+                                 f"{list(self._names)}")
+            if self.fmt == "parquet":
+                self._writer.write_table(table.cast(self._schema) if table.schema != self._schema else table)
+                return
+            # Formatting floats is most of the cost; pyarrow's kernels release the GIL, so columns go in parallel.
+            cells = list(_pool().map(_csv_text, (table[name].combine_chunks() for name in table.column_names)))
+            lines = pc.binary_join_element_wise(*cells, ",") if len(cells) > 1 else cells[0]
+            text = pc.binary_join_element_wise(lines, "", "\n")
+            # The joined lines lie end to end in the array's data buffer: write that span as it is.
+            _, offsets, data = text.buffers()
+            ends = np.frombuffer(offsets, dtype=np.int32, count=len(text) + 1, offset=4 * text.offset)
+            self._writer.write(memoryview(data)[ends[0]:ends[-1]])
+        except (OSError, pa.ArrowException) as exc:
+            raise OutputError(f"{self.shown}: cannot be written: {exc}") from None
+
+    def _open(self, table: pa.Table) -> None:
+        self._names = tuple(table.column_names)
+        self._schema = table.schema
+        if self.fmt == "parquet":
+            self._writer = pq.ParquetWriter(self.path, table.schema)
+            return
+        self._writer = open(self.path, "wb")
+        self._writer.write(csv_header(self._names).encode("utf-8"))
+
+    def close(self) -> None:
+        if self._writer is not None:
+            try:
+                self._writer.close()
+            except (OSError, pa.ArrowException) as exc:
+                raise OutputError(f"{self.shown}: cannot be written: {exc}") from None
+            self._writer = None
+
+    def __enter__(self) -> TableWriter:
+        return self
+
+    def __exit__(self, kind, *exc) -> None:
+        if kind is None:
+            self.close()
+        elif self._writer is not None:
+            try:
+                self._writer.close()
+            except Exception:  # noqa: BLE001 -- the first error is the one to report
+                pass
+
+
+def write_table(path: str | Path, fmt: str, columns: Mapping[str, object], shown: str | Path | None = None) -> None:
+    """Write one table to ``path`` (already staged by the caller)."""
+    with TableWriter(path, fmt, shown) as writer:
+        writer.write(columns)
+
+
+def read_table(path: str | Path, what: str) -> pa.Table:
+    """A results-like table (.csv or .parquet) as written by this package; one-line errors name the file."""
+    source = str(path)
+    p = Path(path)
+    if not p.is_file():
+        raise InputError(f"{source}: no such file; give {what}")
+    import pyarrow.csv as pacsv
+
+    try:
+        if output_format(path, None) == "parquet":
+            table = pq.read_table(path)
+        else:
+            if p.stat().st_size > MAX_CSV_BYTES:
+                raise InputError(f"{source}: larger than {MAX_CSV_BYTES / 1e9:.3g} GB")
+            table = pacsv.read_csv(path, read_options=pacsv.ReadOptions(autogenerate_column_names=False))
+    except (OSError, pa.ArrowException) as exc:
+        raise InputError(f"{source}: cannot read {what}: {str(exc).splitlines()[0]}") from None
+    names = table.column_names
+    dupes = sorted({n for n in names if names.count(n) > 1})
+    if dupes:
+        raise InputError(f"{source}: duplicate column(s) {', '.join(dupes)}; each name once")
+    return table
+
+
+def numeric_column(table: pa.Table, name: str, source: str) -> np.ndarray:
+    """A column as float64; :class:`InputError` naming the column if it is not numeric."""
+    col = table[name]
+    if not (pa.types.is_floating(col.type) or pa.types.is_integer(col.type)):
+        raise InputError(f"{source}: column {name} holds {col.type} values, not numbers (e.g. "
+                         f"{str(col[0].as_py())!r:.30})")
+    return col.to_numpy().astype(float)
+

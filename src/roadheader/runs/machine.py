@@ -1,0 +1,91 @@
+"""The machine show job: a machine's geometry, loop, limits, picks, mass properties and assumptions as text,
+its picks as a table, its head as figures."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..io.tables import write_table
+from ..kinematics.loop import stroke_range
+from ..model.bodies import BODY_NAMES, Dynamics
+from ..model.machine import LIMIT_KEYS, Machine
+from .outputs import picks_table
+
+
+def machine_outputs(machine: Machine, picks_csv: Path | None, picks_tmp: Path | None, figures_tmp: Path | None) -> None:
+    """The pick table into ``picks_tmp`` (staged ``picks_csv``) and the head figures into ``figures_tmp``."""
+    if picks_tmp is not None:
+        write_table(picks_tmp, "csv", picks_table(machine), shown=picks_csv)
+    if figures_tmp is not None:
+        from ..viz.plots import save_head_figures
+
+        save_head_figures(machine, figures_tmp)
+
+
+def _dynamics_lines(d: Dynamics) -> list[str]:
+    lines = [f"dynamics: gravity {_vec(d.gravity)} m/s^2, {d.lift_cylinders} lift cylinder(s)"
+             + (f", bore {d.cylinder_bore:g} mm" if d.cylinder_bore else "")
+             + (f", rod {d.cylinder_rod:g} mm" if d.cylinder_rod else "")]
+    for name, b in zip(BODY_NAMES, d.bodies):
+        lines.append(f"  {name}: " + ("massless" if b is None else
+                                      f"{b.mass:g} kg, com {_vec(b.com)} mm, inertia {_vec(b.inertia)} kg m^2"))
+    return lines
+
+
+#: machine show lists at most this many picks one by one.
+LIST_MAX_PICKS = 12
+
+
+def _vec(v) -> str:
+    return "[" + ", ".join(f"{x:g}" for x in v) + "]"
+
+
+def describe_machine(machine: Machine) -> str:
+    """The text ``roadheader machine show`` prints: geometry, loop range, branch, limits, picks, assumptions."""
+    g = machine.geometry
+    c = g.loop
+    rng = stroke_range(g)
+    deg = np.degrees
+    lines = [
+        f"machine {machine.name}  ({machine.source})",
+        "geometry (mm; frames of MODEL.md: x forward, y up, z lateral)",
+        f"  l_Z = {g.l_Z:g}    O1 -> O2 along turntable x",
+        f"  l_J = {g.l_J:g}    O2 -> O6 along boom x",
+        f"  r2  = {_vec(g.r2)}    O3 (head centre) from O7, boom frame",
+        f"  r3  = {_vec(g.r3)}    O5 (cylinder rod hinge) from O2, boom frame",
+        f"  r4  = {_vec(g.r4)}    O4 (cylinder base hinge) from O1, turntable frame",
+        f"  pinion_radius rho = {g.pinion_radius:g}    theta1 = H / rho",
+        "lift-cylinder loop",
+        f"  reachable l_Y: [{rng['l_Y'][0]:.6f}, {rng['l_Y'][1]:.6f}] mm (both ends singular: cylinder in line with the boom pivot)",
+        f"  theta2 over it: {deg(rng['theta2'][0]):.4f} .. {deg(rng['theta2'][1]):.4f} deg"
+        f"  ({rng['theta2'][0]:.6f} .. {rng['theta2'][1]:.6f} rad)",
+        f"  theta4 over it: {deg(rng['theta4'][0]):.4f} .. {deg(rng['theta4'][1]):.4f} deg",
+        f"  branch: theta2 = phi {'+' if c.branch > 0 else '-'} acos(K3 / A), phi = {deg(c.phi):.4f} deg: "
+        f"the root nearest theta2_guess = {g.theta2_guess:g} rad",
+        "limits",
+    ]
+    given = [(k, getattr(machine.limits, k)) for k in LIMIT_KEYS if getattr(machine.limits, k) is not None]
+    lines += [f"  {k} = [{v[0]:g}, {v[1]:g}] {'rad' if k == 'theta1' else 'mm'}" for k, v in given] or ["  none given"]
+    radius = np.hypot(machine.r1[:, 0], machine.r1[:, 1])
+    lines.append(f"picks: {machine.n_picks}  (radius about the head axis {radius.min():g} .. {radius.max():g} mm, "
+                 f"axial z {machine.r1[:, 2].min():g} .. {machine.r1[:, 2].max():g} mm)")
+    if machine.head is not None:
+        h = machine.head
+        lines.append(f"  cutting head: {h.starts} lines x {h.picks_per_line} picks"
+                     f"{' x 2 heads (mirrored)' if h.mirror else ''}, lead {h.lead:g} mm/turn, phase {h.phase:g} rad, "
+                     f"axial {h.axial[0]:g} .. {h.axial[1]:g} mm, tilt {h.tilt:g} rad, skew {h.skew:g} rad, "
+                     f"tip angle {np.degrees(h.tip_angle):g} deg")
+        lines += [f"    {s.shape} z = [{s.z0:g}, {s.z1:g}] mm: " + (
+            f"radius {s.r0:g} -> {s.r1:g}" if s.shape == "cone" else
+            f"radius {s.r0:g}" + (f", centre z = {s.center:g}" if s.shape == "sphere" else "")) for s in h.sections]
+    listed = machine.pick_names[:LIST_MAX_PICKS]
+    lines += [f"  {name}: r1 = {_vec(r)}" for name, r in zip(listed, machine.r1)]
+    if machine.n_picks > LIST_MAX_PICKS:
+        lines.append(f"  ... and {machine.n_picks - LIST_MAX_PICKS} more (--picks-csv FILE lists them all)")
+    if machine.dynamics is not None:
+        lines += _dynamics_lines(machine.dynamics)
+    lines.append("assumptions")
+    lines += [f"  - {a}" for a in machine.assumptions] or ["  - none beyond MODEL.md"]
+    return "\n".join(lines)

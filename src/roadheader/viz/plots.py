@@ -1,0 +1,291 @@
+"""Figures of a run (after the paper's Figures 4-7, plus every pick's path) and of a head layout.
+
+Plots read results and machine descriptions; they compute no kinematics.
+
+Angles are drawn in degrees (deg, deg/s, deg/s^2) for readability; the CSV keeps rad.
+Figures are plain :class:`matplotlib.figure.Figure` objects (no pyplot state, no
+display needed); call ``fig.savefig(path)``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import shapely
+from matplotlib.figure import Figure
+from matplotlib.patches import PathPatch
+from matplotlib.path import Path as MPath
+from mpl_toolkits.mplot3d.art3d import Line3DCollection
+
+from ..kinematics.forward import ForwardResult
+from ..model.machine import Machine
+
+#: Above this many picks the legend is left out (the lines still are drawn).
+LEGEND_MAX_PICKS = 8
+
+
+def _pick_lines(ax, t, values: np.ndarray, names) -> None:
+    """One line per pick, for the first LEGEND_MAX_PICKS picks (fig8 and pick_extremes.csv hold them all)."""
+    for j, name in enumerate(names[:LEGEND_MAX_PICKS]):
+        ax.plot(t, values[:, j], lw=1, label=f"pick {name}")
+    if len(names) > 1:
+        ax.legend(fontsize="x-small", ncol=2)
+
+
+def _which(res: ForwardResult) -> str:
+    n = len(res.pick_names)
+    return "" if n <= LEGEND_MAX_PICKS else f", first {LEGEND_MAX_PICKS} of {n} picks"
+
+
+def _finish(fig: Figure, axes, title: str) -> Figure:
+    for ax in np.ravel(axes):
+        ax.grid(True, alpha=0.3)
+    for ax in np.atleast_2d(axes)[-1]:
+        ax.set_xlabel("t (s)")
+    fig.suptitle(title)
+    fig.tight_layout()
+    return fig
+
+
+def figure_boom_cylinder(t: np.ndarray, res: ForwardResult, title: str = "") -> Figure:
+    """Paper Figure 4: boom theta2, omega2, alpha2 (left) and lift cylinder theta4, omega4, alpha4 (right)."""
+    fig = Figure(figsize=(10, 8))
+    axes = fig.subplots(3, 2, sharex=True)
+    labels = [("theta", "deg"), ("omega", "deg/s"), ("alpha", "deg/s$^2$")]
+    greek = {"theta": r"\theta", "omega": r"\omega", "alpha": r"\alpha"}
+    for col, (k, part) in enumerate([("2", "boom (cutting arm)"), ("4", "lift cylinder")]):
+        for row, (q, unit) in enumerate(labels):
+            ax = axes[row, col]
+            ax.plot(t, np.degrees(res[f"{q}{k}"]), lw=1.2, color="C0" if k == "2" else "C3")
+            ax.set_ylabel(f"${greek[q]}_{k}$ ({unit})")
+            if row == 0:
+                ax.set_title(part)
+    return _finish(fig, axes, title or "Boom and lift-cylinder motion (paper Fig. 4)")
+
+
+def figure_pick_position_velocity(t: np.ndarray, res: ForwardResult, title: str = "") -> Figure:
+    """Paper Figure 5: pick position x, y, z (mm) and velocity vx, vy, vz (mm/s), inertial frame."""
+    fig = Figure(figsize=(10, 8))
+    axes = fig.subplots(3, 2, sharex=True)
+    for row, c in enumerate("xyz"):
+        _pick_lines(axes[row, 0], t, res[c], res.pick_names)
+        axes[row, 0].set_ylabel(f"{c} (mm)")
+        _pick_lines(axes[row, 1], t, res[f"v{c}"], res.pick_names)
+        axes[row, 1].set_ylabel(f"$v_{c}$ (mm/s)")
+    axes[0, 0].set_title("position")
+    axes[0, 1].set_title("velocity")
+    return _finish(fig, axes, title or f"Pick position and velocity (paper Fig. 5{_which(res)})")
+
+
+def figure_pick_acceleration(t: np.ndarray, res: ForwardResult, title: str = "") -> Figure:
+    """Paper Figure 6: pick acceleration ax, ay, az (mm/s^2), inertial frame."""
+    fig = Figure(figsize=(8, 8))
+    axes = fig.subplots(3, 1, sharex=True)
+    for row, c in enumerate("xyz"):
+        _pick_lines(axes[row], t, res[f"a{c}"], res.pick_names)
+        axes[row].set_ylabel(f"$a_{c}$ (mm/s$^2$)")
+    return _finish(fig, axes[:, None], title or f"Pick acceleration (paper Fig. 6{_which(res)})")
+
+
+def figure_pick_path(t: np.ndarray, res: ForwardResult, title: str = "") -> Figure:
+    """Paper Figure 7: the 3-D path of each pick tip (mm, inertial frame; y up)."""
+    fig = Figure(figsize=(8, 7))
+    ax = fig.add_subplot(projection="3d")
+    x, y, z = res["x"], res["y"], res["z"]
+    for j, name in enumerate(res.pick_names[:LEGEND_MAX_PICKS]):
+        # The inertial y axis is vertical: draw it as the plot's vertical axis.
+        ax.plot(x[:, j], z[:, j], y[:, j], lw=0.8, label=f"pick {name}")
+        ax.scatter(x[0, j], z[0, j], y[0, j], s=12, color="k")
+    _label_3d(ax)
+    if len(res.pick_names) > 1:
+        ax.legend(fontsize="x-small")
+    ax.set_title(title or f"Pick path, t = {t[0]:g} to {t[-1]:g} s (dot: start) (paper Fig. 7{_which(res)})")
+    fig.tight_layout()
+    return fig
+
+
+def _label_3d(ax) -> None:
+    ax.set_xlabel("x (mm)")
+    ax.set_ylabel("z (mm)")
+    ax.set_zlabel("y (mm, up)")
+
+
+#: fig8 draws each pick's path with at most this many segments.
+PATH_MAX_POINTS = 1500
+
+
+def figure_all_pick_paths(t: np.ndarray, res: ForwardResult, title: str = "") -> Figure:
+    """Every pick's 3-D path (mm, inertial frame, y up), coloured by its tip speed |v| (mm/s)."""
+    fig = Figure(figsize=(9, 7))
+    ax = fig.add_subplot(projection="3d")
+    step = max(1, -(-t.size // PATH_MAX_POINTS))
+    p = res.picks.position[::step]
+    speed = res["speed"][::step]
+    # segments (n_picks * (n - 1), 2, 3) in plot axes order (x, z, y)
+    pts = p[..., [0, 2, 1]].transpose(1, 0, 2)
+    segments = np.stack([pts[:, :-1], pts[:, 1:]], axis=2).reshape(-1, 2, 3)
+    colour = ((speed[:-1] + speed[1:]) / 2).T.ravel()
+    lines = Line3DCollection(segments, array=colour, cmap="viridis", linewidths=0.6)
+    ax.add_collection3d(lines)
+    lo, hi = pts.reshape(-1, 3).min(axis=0), pts.reshape(-1, 3).max(axis=0)
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
+    ax.set_zlim(lo[2], hi[2])
+    _label_3d(ax)
+    fig.colorbar(lines, ax=ax, shrink=0.6, label="tip speed |v| (mm/s)")
+    ax.set_title(title or f"All {len(res.pick_names)} pick paths, t = {t[0]:g} to {t[-1]:g} s")
+    fig.tight_layout()
+    return fig
+
+
+def figure_head_layout(machine: Machine) -> Figure:
+    """The head unrolled: each pick's angle about the head axis (deg) against its axial position z (mm, head frame)."""
+    r1 = machine.r1
+    angle = np.degrees(np.mod(np.arctan2(r1[:, 1], r1[:, 0]), 2 * np.pi))
+    radius = np.hypot(r1[:, 0], r1[:, 1])
+    fig = Figure(figsize=(10, 5))
+    ax = fig.subplots()
+    dots = ax.scatter(angle, r1[:, 2], c=radius, cmap="plasma", s=28, edgecolor="k", linewidth=0.3)
+    for name, a, z in zip(machine.pick_names, angle, r1[:, 2]):
+        ax.annotate(name, (a, z), fontsize=5, xytext=(2, 2), textcoords="offset points")
+    ax.set_xlim(0, 360)
+    ax.set_xticks(range(0, 361, 45))
+    ax.set_xlabel("angle about the head axis, from x towards y (deg)")
+    ax.set_ylabel("axial position z (mm, head frame; + right, - left)")
+    ax.grid(True, alpha=0.3)
+    fig.colorbar(dots, ax=ax, label="tip radius (mm)")
+    ax.set_title(f"{machine.name}: {machine.n_picks} picks, unrolled head layout")
+    fig.tight_layout()
+    return fig
+
+
+def figure_head_3d(machine: Machine) -> Figure:
+    """The head in 3-D (head frame, mm): pick tips, their axes, and the profile surface when generated."""
+    fig = Figure(figsize=(8, 7))
+    ax = fig.add_subplot(projection="3d")
+    r1, axes = machine.r1, machine.axes
+    if machine.head is not None:
+        head = machine.head
+        z = np.linspace(head.sections[0].z0, head.sections[-1].z1, 60)
+        ring = np.linspace(0, 2 * np.pi, 48)
+        r = head.tip_radius(z)
+        for side in ((1, -1) if head.mirror else (1,)):
+            ax.plot_wireframe(r[:, None] * np.cos(ring), side * z[:, None] + 0 * ring, r[:, None] * np.sin(ring),
+                              color="0.75", linewidth=0.3, rstride=4, cstride=4)
+    ax.scatter(r1[:, 0], r1[:, 2], r1[:, 1], c="C3", s=14, depthshade=False)
+    length = 0.12 * float(np.max(np.linalg.norm(r1, axis=-1)))
+    ax.quiver(r1[:, 0], r1[:, 2], r1[:, 1], axes[:, 0], axes[:, 2], axes[:, 1], length=length, color="k",
+              linewidth=0.6)
+    pts = np.concatenate([r1, r1 + length * axes])
+    ax.set_box_aspect(tuple(np.ptp(pts[:, [0, 2, 1]], axis=0) + 1.0))  # true proportions
+    ax.set_xlabel("x (mm)")
+    ax.set_ylabel("z, head axis (mm)")
+    ax.set_zlabel("y (mm)")
+    ax.set_title(f"{machine.name}: picks and their axes, head frame at theta3 = 0")
+    fig.tight_layout()
+    return fig
+
+
+
+#: Output file name -> figure function: the paper's Figures 4-7, then every pick's path.
+RUN_FIGURES = {
+    "fig4_boom_cylinder.png": figure_boom_cylinder,
+    "fig5_pick_position_velocity.png": figure_pick_position_velocity,
+    "fig6_pick_acceleration.png": figure_pick_acceleration,
+    "fig7_pick_path.png": figure_pick_path,
+    "fig8_all_pick_paths.png": figure_all_pick_paths,
+}
+
+
+def save_run_figures(t: np.ndarray, res: ForwardResult, directory: str | Path, decimated: bool = False,
+                     dpi: int = 120) -> list[Path]:
+    """Draw the run figures into ``directory`` (PNG); returns the paths written.
+
+    ``decimated``: the run was thinned for drawing; the figures say so.
+    """
+    paths = []
+    for name, draw in RUN_FIGURES.items():
+        fig = draw(t, res)
+        if decimated:
+            fig.text(0.01, 0.005, f"drawn from {t.size} of the run's states (the results file has them all)",
+                     fontsize=7, color="0.4")
+        path = Path(directory) / name
+        fig.savefig(path, dpi=dpi)
+        paths.append(path)
+    return paths
+
+
+def save_head_figures(machine: Machine, directory: str | Path, dpi: int = 120) -> list[Path]:
+    """``head_layout.png`` (unrolled) and ``head_3d.png`` into ``directory``; returns the paths written."""
+    paths = []
+    for name, draw in (("head_layout.png", figure_head_layout), ("head_3d.png", figure_head_3d)):
+        path = Path(directory) / name
+        draw(machine).savefig(path, dpi=dpi)
+        paths.append(path)
+    return paths
+
+
+def _fill(ax, geom, **style) -> None:
+    """Draw a shapely (multi)polygon filled; holes left open."""
+    for poly in shapely.get_parts(geom):
+        if poly.geom_type != "Polygon" or poly.is_empty:
+            continue
+        rings = [np.asarray(poly.exterior.coords)] + [np.asarray(r.coords) for r in poly.interiors]
+        verts = np.concatenate(rings)
+        codes = np.concatenate([[MPath.MOVETO] + [MPath.LINETO] * (len(r) - 2) + [MPath.CLOSEPOLY] for r in rings])
+        ax.add_patch(PathPatch(MPath(verts, codes), **style))
+
+
+def figure_face_view(coverage, title: str, reach=None, path: np.ndarray | None = None,
+                     cut_label: str = "head envelope", beyond_label: str = "reachable beyond the outline") -> Figure:
+    """Face view (mm; lateral u, + right, and height v): the design outline, what the head cuts, the uncovered
+    part of the section (red) and the over-cut beyond it (orange); optionally where O3 can go and its path."""
+    fig = Figure(figsize=(9, 7))
+    ax = fig.subplots()
+    _fill(ax, coverage.cut, facecolor="#cfe3f5", edgecolor="#4a86c5", lw=0.8, label=cut_label)
+    _fill(ax, coverage.overcut, facecolor="#f5a623", alpha=0.35, edgecolor="none", label=beyond_label)
+    _fill(ax, coverage.uncovered, facecolor="#d0021b", edgecolor="#d0021b", lw=0.5, label="uncovered")
+    x, y = coverage.section.exterior.xy
+    ax.plot(x, y, color="k", lw=1.6, label="design outline")
+    if reach is not None:
+        for poly in shapely.get_parts(reach):
+            rx, ry = poly.exterior.xy
+            ax.plot(rx, ry, color="0.4", lw=0.8, ls=":", label="O3 reach")
+    if path is not None:
+        ax.plot(path[:, 0], path[:, 1], color="#2a7d2a", lw=1.2, ls="--", marker="o", ms=3, label="O3 path")
+    s = coverage.summary()
+    ax.set_title(f"{title}\ncovered {100 * s['covered_fraction']:.2f}% of {s['section_m2']:.2f} m^2, "
+                 f"uncovered {s['uncovered_m2']:.3f} m^2, over-cut {s['overcut_m2']:.3f} m^2")
+    ax.set_aspect("equal")
+    ax.autoscale_view()
+    ax.set_xlabel("lateral u (mm, + right)")
+    ax.set_ylabel("height v (mm, machine frame)")
+    handles, labels = ax.get_legend_handles_labels()
+    unique = dict(zip(labels, handles))
+    ax.legend(unique.values(), unique.keys(), fontsize="small", loc="upper right")
+    ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    return fig
+
+
+def figure_side_view(side_envelope, side_reach, section_height: tuple[float, float], title: str) -> Figure:
+    """Side view (mm; x forward along the tunnel, y up): what the head sweeps and where O3 can go, with the
+    section's floor and roof."""
+    fig = Figure(figsize=(9, 5))
+    ax = fig.subplots()
+    _fill(ax, side_envelope, facecolor="#cfe3f5", edgecolor="#4a86c5", lw=0.8, label="head envelope")
+    _fill(ax, side_reach, facecolor="none", edgecolor="0.3", lw=0.8, ls=":", label="O3 reach")
+    for h, name in zip(section_height, ("floor", "roof")):
+        ax.axhline(h, color="k", lw=1.2)
+        ax.annotate(name, (ax.get_xlim()[0], h), fontsize=8, va="bottom")
+    ax.plot([0], [0], "k+", ms=10, label="O1 (slew axis)")
+    ax.set_aspect("equal")
+    ax.autoscale_view()
+    ax.set_xlabel("x (mm, forward)")
+    ax.set_ylabel("y (mm, up)")
+    ax.legend(fontsize="small", loc="upper right")
+    ax.grid(True, alpha=0.3)
+    ax.set_title(title)
+    fig.tight_layout()
+    return fig
