@@ -15,7 +15,16 @@ import numpy as np
 
 
 class RoadheaderError(Exception):
-    """Base class of every error roadheader raises on purpose."""
+    """Base class of every error roadheader raises on purpose.  Its message is always one line: control
+    characters in it (a newline in a user's value) are written as escapes (:func:`one_line`)."""
+
+    def __init__(self, message: str = ""):
+        super().__init__(one_line(str(message)))
+
+    def _with_prefix(self, prefix: str):
+        new = copy.copy(self)
+        new.args = (one_line(f"{prefix}{self.args[0]}"),)
+        return new
 
 
 class InputError(RoadheaderError, ValueError):
@@ -31,9 +40,7 @@ class InputError(RoadheaderError, ValueError):
 
     def located(self, prefix: str) -> InputError:
         """The same error with ``prefix`` (a file, a table) before its message."""
-        new = copy.copy(self)
-        new.args = (f"{prefix}{self.args[0]}",)
-        return new
+        return self._with_prefix(prefix)
 
 
 class ProfileError(InputError):
@@ -60,8 +67,7 @@ class RowError(RoadheaderError):
 
     def relocated(self, prefix: str, index: int) -> RowError:
         """The same error with a location ``prefix`` before its message and an absolute ``index``."""
-        new = copy.copy(self)
-        new.args = (f"{prefix}{self.args[0]}",)
+        new = self._with_prefix(prefix)
         new.index = index
         return new
 

@@ -51,6 +51,8 @@ def read_toml(spec: str | Path, kind: str) -> tuple[dict[str, Any], str, bool]:
     ``spec`` is a path, or a preset name when no file of that name exists.
     Returns ``(data, source, is_preset)`` where ``source`` names the file in messages.
     """
+    if not isinstance(spec, (str, Path)) or not str(spec):
+        raise InputError(f"a {kind} is given by a file path or a preset name, not {spec!r:.40}")
     path = Path(spec)
     if path.is_file():
         source, is_preset = str(path), False
@@ -132,8 +134,8 @@ def validate(model: type[M], data: dict[str, Any], source: str, tags: frozenset[
         msg = err["msg"]
         if err["type"] == "extra_forbidden":
             valid = list(holder.model_fields) if holder is not None else []
-            near = difflib.get_close_matches(str(loc[-1]), valid, n=1, cutoff=0.6) or [
-                k for k in valid if k.lower() == str(loc[-1]).lower()]
+            near = [k for k in valid if k.lower() == str(loc[-1]).lower()] or difflib.get_close_matches(
+                str(loc[-1]), valid, n=1, cutoff=0.6)
             hint = f"did you mean {near[0]!r}? " if near else ""
             msg = f"unknown key; {hint}valid keys here: {', '.join(valid) or '(see the documentation)'}"
         elif err["type"] == "missing":

@@ -140,8 +140,8 @@ COND_SINGULAR = 1e14
 
 
 def _targets(x, name: str, n: int | None, bound: float) -> np.ndarray | None:
-    if x is None:
-        return None
+    if x is None and n is not None:
+        return None  # optional velocities / accelerations
     a = checks.real_array(x, name, ndim=(1, 2))
     a = a[None, :] if a.ndim == 1 else a
     if a.shape[1] != 3 or (n is not None and a.shape[0] != n):
