@@ -14,11 +14,22 @@ links by the rigid-body recursion, then every pick carried by the head link.
 ``fastmath={"contract"}`` lets LLVM fuse multiply-adds (as gcc -O3 does in C);
 no other fast-math flag is set, so NaN and infinities keep their meaning.
 
+How it keeps up with C (benchmarks/bench_kernel.py times it against a hand-written
+C version, gcc -O3 -march=native): the per-state work is one loop whose helpers
+take only scalars and tuples (an array passed to a helper costs an atomic
+reference count per call); stores use constant inner indices (a tuple indexed by
+a loop variable is spilled to memory); the pick loop runs on flat arrays with
+unsigned indices (a signed index is checked for wraparound, which stops LLVM
+vectorizing the loop).
+
 Layout: ``geo`` from :func:`pack`; ``states`` ``(12, n_states)`` in
 :data:`~roadheader.kinematics.forward.STATE_ORDER`; ``r1`` ``(n_picks, 3)``;
 outputs ``links`` ``(n_states, 6, 24)`` (per body: origin 3, rotation 9 row-major,
 omega 3, alpha 3, velocity 3, acceleration 3), ``position``, ``velocity``,
-``acceleration`` ``(n_states, n_picks, 3)``, ``loop`` ``(9, n_states)`` =
+``acceleration`` ``(n_states, n_picks, 3)`` (the drivers take ``r1`` and these
+three as their flat C-order views: :func:`run` passes them so; numba would compile
+any other shape without complaint, so call the drivers through :func:`run`, or
+as :func:`~roadheader.kinematics.model.forward_kinematics` does), ``loop`` ``(9, n_states)`` =
 theta2, omega2, alpha2, theta4, omega4, alpha4, b1, dtheta2/dl_Y, dtheta4/dl_Y,
 and ``flags`` ``(n_states,)`` int8, a bit set: :data:`UNREACHABLE`, :data:`SINGULAR`,
 :data:`INVALID` (a state value non-finite, beyond :mod:`~roadheader.model.bounds`,
@@ -39,6 +50,8 @@ from ..model.geometry import Geometry
 from .loop import SINGULAR_TOLERANCE
 
 OK, UNREACHABLE, SINGULAR, INVALID = 0, 1, 2, 4
+#: Unsigned index constants: numba checks every signed array index for a negative value (wraparound).
+U1, U2, U3 = np.uint64(1), np.uint64(2), np.uint64(3)
 #: Per-body fields of the packed link array, and their slices.
 LINK_SIZE = 24
 ORIGIN, ROTATION, OMEGA, ALPHA, VELOCITY, ACCELERATION = (slice(0, 3), slice(3, 12), slice(12, 15), slice(15, 18),
@@ -108,18 +121,6 @@ def _rot_z(R, c, s):
 
 
 @_inline
-def _store(L, i, b, o, R, w, al, v, a):
-    for k in range(3):
-        L[i, b, k] = o[k]
-        L[i, b, 12 + k] = w[k]
-        L[i, b, 15 + k] = al[k]
-        L[i, b, 18 + k] = v[k]
-        L[i, b, 21 + k] = a[k]
-    for k in range(9):
-        L[i, b, 3 + k] = R[k]
-
-
-@_inline
 def _carry(o, w, al, v, a, r0, r1, r2):
     """A child's origin velocity and acceleration at rho = (r0, r1, r2) from the parent's origin
     (the parent's o, omega, alpha, v, a)."""
@@ -147,24 +148,14 @@ def _slide(w, v, a, u0, u1, u2, rate, accel):
 
 
 @_inline
-def _state(i, geo, states, theta2_given, use_given, links, loop, flags):
-    """The loop and the six links of state ``i`` into ``loop[:, i]``, ``links[i]``, ``flags[i]``."""
-    l_Z, l_J = geo[0], geo[1]
-    r3x, r3y = geo[5], geo[6]  # r3[2] and d[2] cancel: the cylinder moves in a plane normal to z
-    dx, dy = geo[11], geo[12]
-    A, cphi, sphi, branch, lo, hi = geo[15], geo[16], geo[17], geo[18], geo[19], geo[20]
+def _loop_closure(g, lY, lYd, lYdd, th2, use_given):
+    """The loop (loop.py): flag bits, then theta2, cos, sin, omega2, alpha2, theta4, cos, sin, omega4, alpha4,
+    b1, dtheta2/dl_Y, dtheta4/dl_Y.  ``g`` is the packed geometry as a tuple; ``th2`` used if ``use_given``."""
+    r3x, r3y = g[5], g[6]  # r3[2] and d[2] cancel: the cylinder moves in a plane normal to z
+    dx, dy = g[11], g[12]
+    A, cphi, sphi, branch, lo, hi = g[15], g[16], g[17], g[18], g[19], g[20]
     flag = OK
-    for k in range(12):  # finite, within the physical bounds
-        x = states[k, i]
-        if not abs(x) <= geo[21 + k]:
-            flag |= INVALID
-    th1, w1, a1 = states[0, i], states[1, i], states[2, i]
-    lY, lYd, lYdd = states[3, i], states[4, i], states[5, i]
-    lS, lSd, lSdd = states[6, i], states[7, i], states[8, i]
-    th3, w3, a3 = states[9, i], states[10, i], states[11, i]
-    if not (geo[33] <= lY <= geo[34] and geo[35] <= lS <= geo[36] and geo[37] <= th1 <= geo[38]):
-        flag |= INVALID
-    # --- loop closure (loop.py): theta2, theta4 and their rates; x = K3 / A and sqrt(1 - x^2) as loop.closure
+    # x = K3 / A and sqrt(1 - x^2) as loop.closure: exact near the ends
     below, above = (hi - lY) * (hi + lY) / A, (lY - lo) * (lY + lo) / A
     x = (above - below) / 2
     if lY <= 0.0 or lY < lo or lY > hi:  # NaN compares false: it propagates instead
@@ -172,7 +163,6 @@ def _state(i, geo, states, theta2_given, use_given, links, loop, flags):
         x = math.nan
     root = math.sqrt(below * above)  # = |b1| / (|d_xy| |r3_xy|), 0 at the singular ends
     if use_given:
-        th2 = theta2_given[i]
         c2, s2 = math.cos(th2), math.sin(th2)
     else:  # cos and sin of phi + branch acos(x)
         c2 = cphi * x - branch * sphi * root
@@ -196,67 +186,120 @@ def _state(i, geo, states, theta2_given, use_given, links, loop, flags):
     w4 = w2 * G1 / lY
     a4 = (a2 * G1 + w2 * w2 * G2 - 2 * lYd * w4) / lY
     k2 = lY / b1
-    loop[0, i], loop[1, i], loop[2, i] = th2, w2, a2
-    loop[3, i], loop[4, i], loop[5, i], loop[6, i] = th4, w4, a4, b1
-    loop[7, i], loop[8, i] = k2, k2 * G1 / lY
-    flags[i] = flag
-    # --- the chain (chain.py): turntable, boom, sleeve, head, barrel, rod
+    return flag, th2, c2, s2, w2, a2, th4, c4, s4, w4, a4, b1, k2, k2 * G1 / lY
+
+
+@_inline
+def _chain(g, th1, w1, a1, c2, s2, w2, a2, lS, lSd, lSdd, th3, w3, a3, c4, s4, w4, a4, lY, lYd, lYdd):
+    """The six links (chain.py), each as (origin, rotation 9-tuple row-major, omega, alpha, v, a)."""
+    l_Z, l_J = g[0], g[1]
     c1, s1 = math.cos(th1), math.sin(th1)
     zero = (0.0, 0.0, 0.0)
     R1 = (c1, 0.0, s1, 0.0, 1.0, 0.0, -s1, 0.0, c1)
     w_t, al_t = (0.0, w1, 0.0), (0.0, a1, 0.0)
-    _store(links, i, 0, zero, R1, w_t, al_t, zero, zero)
+    turntable = (zero, R1, w_t, al_t, zero, zero)
     zt0, zt1, zt2 = s1, 0.0, c1                                # the turntable's z axis
     o, v, a = _carry(zero, w_t, al_t, zero, zero, c1 * l_Z, 0.0, -s1 * l_Z)
     Rb = _rot_z(R1, c2, s2)
     w_b, al_b = _spin(w_t, al_t, zt0, zt1, zt2, w2, a2)
-    _store(links, i, 1, o, Rb, w_b, al_b, v, a)
+    boom = (o, Rb, w_b, al_b, v, a)
     L = l_J + lS
     o, v, a = _carry(o, w_b, al_b, v, a, L * Rb[0], L * Rb[3], L * Rb[6])
     v, a = _slide(w_b, v, a, Rb[0], Rb[3], Rb[6], lSd, lSdd)
-    _store(links, i, 2, o, Rb, w_b, al_b, v, a)
-    r0, r1_, r2_ = _rot(Rb, geo[2], geo[3], geo[4])
+    sleeve = (o, Rb, w_b, al_b, v, a)
+    r0, r1_, r2_ = _rot(Rb, g[2], g[3], g[4])
     o, v, a = _carry(o, w_b, al_b, v, a, r0, r1_, r2_)
     w_h, al_h = _spin(w_b, al_b, Rb[2], Rb[5], Rb[8], w3, a3)
-    _store(links, i, 3, o, _rot_z(Rb, math.cos(th3), math.sin(th3)), w_h, al_h, v, a)
-    r0, r1_, r2_ = _rot(R1, geo[8], geo[9], geo[10])
+    head = (o, _rot_z(Rb, math.cos(th3), math.sin(th3)), w_h, al_h, v, a)
+    r0, r1_, r2_ = _rot(R1, g[8], g[9], g[10])
     o, v, a = _carry(zero, w_t, al_t, zero, zero, r0, r1_, r2_)
     Rc = _rot_z(R1, c4, s4)
     w_c, al_c = _spin(w_t, al_t, zt0, zt1, zt2, w4, a4)
-    _store(links, i, 4, o, Rc, w_c, al_c, v, a)
+    barrel = (o, Rc, w_c, al_c, v, a)
     o, v, a = _carry(o, w_c, al_c, v, a, lY * Rc[0], lY * Rc[3], lY * Rc[6])
     v, a = _slide(w_c, v, a, Rc[0], Rc[3], Rc[6], lYd, lYdd)
-    _store(links, i, 5, o, Rc, w_c, al_c, v, a)
-    return flag
+    rod = (o, Rc, w_c, al_c, v, a)
+    return turntable, boom, sleeve, head, barrel, rod
 
 
 @_inline
-def _picks(i, links, r1, position, velocity, acceleration):
-    """Every pick of state ``i``, carried by the head link (a point fixed in the head)."""
-    H = links[i, 3]
-    o0, o1, o2 = H[0], H[1], H[2]
-    R = (H[3], H[4], H[5], H[6], H[7], H[8], H[9], H[10], H[11])
-    w0, w1, w2, al0, al1, al2 = H[12], H[13], H[14], H[15], H[16], H[17]
-    v0, v1, v2, a0, a1, a2 = H[18], H[19], H[20], H[21], H[22], H[23]
-    for j in range(r1.shape[0]):
-        x0, x1, x2 = _rot(R, r1[j, 0], r1[j, 1], r1[j, 2])
-        c0, c1, c2 = _cross(w0, w1, w2, x0, x1, x2)
-        d0, d1, d2 = _cross(w0, w1, w2, c0, c1, c2)
-        e0, e1, e2 = _cross(al0, al1, al2, x0, x1, x2)
-        position[i, j, 0], position[i, j, 1], position[i, j, 2] = o0 + x0, o1 + x1, o2 + x2
-        velocity[i, j, 0], velocity[i, j, 1], velocity[i, j, 2] = v0 + c0, v1 + c1, v2 + c2
-        acceleration[i, j, 0] = a0 + e0 + d0
-        acceleration[i, j, 1] = a1 + e1 + d1
-        acceleration[i, j, 2] = a2 + e2 + d2
+def _within(g, th1, w1, a1, lY, lYd, lYdd, lS, lSd, lSdd, th3, w3, a3):
+    """Every state value finite and within the physical bounds, and the strokes within ``[limits]``."""
+    return (abs(th1) <= g[21] and abs(w1) <= g[22] and abs(a1) <= g[23] and abs(lY) <= g[24] and abs(lYd) <= g[25]
+            and abs(lYdd) <= g[26] and abs(lS) <= g[27] and abs(lSd) <= g[28] and abs(lSdd) <= g[29]
+            and abs(th3) <= g[30] and abs(w3) <= g[31] and abs(a3) <= g[32]
+            and g[33] <= lY <= g[34] and g[35] <= lS <= g[36] and g[37] <= th1 <= g[38])
+
+
+@_inline
+def _evaluate(lo, hi, geo, states, r1, theta2_given, use_given, links, position, velocity, acceleration, loop, flags):
+    """States ``lo .. hi - 1``: loop, links, picks; returns how many were flagged.
+
+    The whole per-state work is in this one loop, with only scalars passed to the helpers: an array passed to
+    a helper per state would cost numba an atomic reference count per array per call.
+    """
+    g = (geo[0], geo[1], geo[2], geo[3], geo[4], geo[5], geo[6], geo[7], geo[8], geo[9], geo[10], geo[11], geo[12],
+         geo[13], geo[14], geo[15], geo[16], geo[17], geo[18], geo[19], geo[20], geo[21], geo[22], geo[23], geo[24],
+         geo[25], geo[26], geo[27], geo[28], geo[29], geo[30], geo[31], geo[32], geo[33], geo[34], geo[35], geo[36],
+         geo[37], geo[38])
+    flagged = 0
+    for i in range(lo, hi):
+        th1, w1, a1 = states[0, i], states[1, i], states[2, i]
+        lY, lYd, lYdd = states[3, i], states[4, i], states[5, i]
+        lS, lSd, lSdd = states[6, i], states[7, i], states[8, i]
+        th3, w3, a3 = states[9, i], states[10, i], states[11, i]
+        flag, th2, c2, s2, w2, a2, th4, c4, s4, w4, a4, b1, k2, k4 = _loop_closure(
+            g, lY, lYd, lYdd, theta2_given[i], use_given)
+        if not _within(g, th1, w1, a1, lY, lYd, lYdd, lS, lSd, lSdd, th3, w3, a3):
+            flag |= INVALID
+        flags[i] = flag
+        flagged += flag != OK
+        loop[0, i], loop[1, i], loop[2, i], loop[3, i], loop[4, i] = th2, w2, a2, th4, w4
+        loop[5, i], loop[6, i], loop[7, i], loop[8, i] = a4, b1, k2, k4
+        bodies = _chain(g, th1, w1, a1, c2, s2, w2, a2, lS, lSd, lSdd, th3, w3, a3, c4, s4, w4, a4, lY, lYd, lYdd)
+        # Unrolled at compile time: each body's stores use constant indices.
+        for b, body in numba.literal_unroll(((0, bodies[0]), (1, bodies[1]), (2, bodies[2]), (3, bodies[3]),
+                                             (4, bodies[4]), (5, bodies[5]))):
+            o, R, w, al, v, a = body
+            links[i, b, 0], links[i, b, 1], links[i, b, 2] = o
+            (links[i, b, 3], links[i, b, 4], links[i, b, 5], links[i, b, 6], links[i, b, 7], links[i, b, 8],
+             links[i, b, 9], links[i, b, 10], links[i, b, 11]) = R
+            links[i, b, 12], links[i, b, 13], links[i, b, 14] = w
+            links[i, b, 15], links[i, b, 16], links[i, b, 17] = al
+            links[i, b, 18], links[i, b, 19], links[i, b, 20] = v
+            links[i, b, 21], links[i, b, 22], links[i, b, 23] = a
+        # the picks, carried by the head link (points fixed in the head)
+        # Flat arrays and unsigned indices: a constant stride and no negative-index checks let LLVM
+        # vectorize this loop over the picks (r1 is (3 p,), the outputs (3 n p,)).
+        (o0, o1, o2), R, (w0, w1_, w2_), (al0, al1, al2), (v0, v1, v2), (a0, a1_, a2_) = bodies[3]
+        p = np.uint64(r1.shape[0]) // U3
+        base = np.uint64(i) * p * U3
+        for j in range(p):
+            s = U3 * j
+            q = base + s
+            x0, x1, x2 = _rot(R, r1[s], r1[s + U1], r1[s + U2])
+            c0, c1, c2_ = _cross(w0, w1_, w2_, x0, x1, x2)
+            d0, d1, d2 = _cross(w0, w1_, w2_, c0, c1, c2_)
+            e0, e1, e2 = _cross(al0, al1, al2, x0, x1, x2)
+            position[q], position[q + U1], position[q + U2] = o0 + x0, o1 + x1, o2 + x2
+            velocity[q], velocity[q + U1], velocity[q + U2] = v0 + c0, v1 + c1, v2 + c2_
+            acceleration[q] = a0 + e0 + d0
+            acceleration[q + U1] = a1_ + e1 + d1
+            acceleration[q + U2] = a2_ + e2 + d2
+    return flagged
 
 
 @numba.njit(fastmath={"contract"}, error_model="numpy")
-def _evaluate(i, geo, states, r1, theta2_given, use_given, links, position, velocity, acceleration, loop, flags):
-    """State ``i`` whole: 1 if it was flagged.  A function of its own (LLVM inlines it), so that the
-    parallel driver's loop body is one call: numba's parfor analysis does not follow the tuple arithmetic."""
-    flagged = _state(i, geo, states, theta2_given, use_given, links, loop, flags) != OK
-    _picks(i, links, r1, position, velocity, acceleration)
-    return 1 if flagged else 0
+def _evaluate_block(lo, hi, geo, states, r1, theta2_given, use_given, links, position, velocity, acceleration,
+                    loop, flags):
+    # A function of its own, called once per block of states: numba's parfor analysis cannot follow the
+    # tuple arithmetic inlined into a prange body.
+    return _evaluate(lo, hi, geo, states, r1, theta2_given, use_given, links, position, velocity, acceleration,
+                     loop, flags)
+
+
+#: States per block of the parallel driver.
+BLOCK = 64
 
 
 # Two drivers of the one body: serial for small batches (no thread start-up), parallel for big ones.
@@ -264,19 +307,18 @@ def _evaluate(i, geo, states, r1, theta2_given, use_given, links, position, velo
 # function compiled both ways would load the serial code for the parallel driver.
 @_jit(**_kernel_options)
 def forward_serial(geo, states, r1, theta2_given, use_given, links, position, velocity, acceleration, loop, flags):
-    flagged = 0
-    for i in range(states.shape[1]):
-        flagged += _evaluate(i, geo, states, r1, theta2_given, use_given, links, position, velocity, acceleration,
-                             loop, flags)
-    return flagged
+    return _evaluate(0, states.shape[1], geo, states, r1, theta2_given, use_given, links, position, velocity,
+                     acceleration, loop, flags)
 
 
 @_jit(parallel=True, **_kernel_options)
 def forward_parallel(geo, states, r1, theta2_given, use_given, links, position, velocity, acceleration, loop, flags):
+    n = states.shape[1]
+    blocks = (n + BLOCK - 1) // BLOCK
     flagged = 0
-    for i in numba.prange(states.shape[1]):
-        flagged += _evaluate(i, geo, states, r1, theta2_given, use_given, links, position, velocity, acceleration,
-                             loop, flags)
+    for b in numba.prange(blocks):
+        flagged += _evaluate_block(b * BLOCK, min(n, (b + 1) * BLOCK), geo, states, r1, theta2_given, use_given,
+                                   links, position, velocity, acceleration, loop, flags)
     return flagged
 
 
@@ -297,7 +339,8 @@ def run(geo, states, r1, theta2_given, threads: int, links, position, velocity, 
     """Evaluate into the given output arrays (see the module docstring for shapes); returns the number flagged."""
     use_given = theta2_given is not None
     given = theta2_given if use_given else states[0]
-    args = (geo, states, r1, given, use_given, links, position, velocity, acceleration, loop, flags)
+    args = (geo, states, r1.reshape(-1), given, use_given, links, position.reshape(-1), velocity.reshape(-1),
+            acceleration.reshape(-1), loop, flags)
     if threads > 1 and states.shape[1] * max(r1.shape[0], 1) >= PARALLEL_MIN and _PARALLEL.acquire(blocking=False):
         try:
             numba.set_num_threads(min(threads, available_threads()))

@@ -31,7 +31,7 @@ class Model:
     machine is evaluated.
     """
 
-    __slots__ = ("machine", "geo", "r1", "state_range")
+    __slots__ = ("machine", "geo", "r1", "r1_flat", "state_range")
 
     def __init__(self, machine: Machine):
         if not isinstance(machine, Machine):
@@ -42,6 +42,7 @@ class Model:
         self.machine = machine
         self.geo = frozen(kernel.pack(machine.geometry, limits))
         self.r1 = frozen(machine.r1)
+        self.r1_flat = self.r1.reshape(-1)
         # Per state row (STATE_ORDER), the values that pass every check: the physical bounds and [limits].
         # Two versions: the slew given as theta1, and as H (whose bounds are the length's, over rho).
         lo, hi = -kernel.STATE_BOUNDS.copy(), kernel.STATE_BOUNDS.copy()
@@ -76,7 +77,8 @@ class Data:
     :attr:`link_motion` views it), ``loop`` ``(9, n)`` and ``flags`` ``(n,)``.
     """
 
-    __slots__ = ("model", "n_states", "states", "position", "velocity", "acceleration", "links", "loop", "flags")
+    __slots__ = ("model", "n_states", "states", "position", "velocity", "acceleration", "links", "loop", "flags",
+                 "flat_picks")
 
     def __init__(self, model: Model, n_states: int = 1):
         from .. import checks
@@ -91,6 +93,7 @@ class Data:
         self.links = np.empty((n, 6, kernel.LINK_SIZE))
         self.loop = np.empty((kernel.LOOP_ROWS, n))
         self.flags = np.empty(n, dtype=np.int8)
+        self.flat_picks = tuple(a.reshape(-1) for a in (self.position, self.velocity, self.acceleration))
 
     @property
     def picks(self) -> PickMotion:
@@ -116,10 +119,12 @@ def forward_kinematics(model: Model, data: Data, threads: int = 1) -> Data:
     """
     if type(data) is not Data or data.model is not model:
         raise InputError("forward_kinematics needs a Data made by model.create_data()", key="data")
-    flagged = kernel.forward_serial(model.geo, data.states, model.r1, data.states[0], False, data.links,
-                                    data.position, data.velocity, data.acceleration, data.loop, data.flags) \
-        if threads == 1 else kernel.run(model.geo, data.states, model.r1, None, threads, data.links, data.position,
-                                        data.velocity, data.acceleration, data.loop, data.flags)
+    if threads == 1:  # the kernel's serial driver on the buffers' flat views, with no checks in between
+        flagged = kernel.forward_serial(model.geo, data.states, model.r1_flat, data.states[0], False, data.links,
+                                        *data.flat_picks, data.loop, data.flags)
+    else:
+        flagged = kernel.run(model.geo, data.states, model.r1, None, threads, data.links, data.position, data.velocity,
+                             data.acceleration, data.loop, data.flags)
     if flagged:
         _diagnose(model, data)
     return data
