@@ -2,8 +2,10 @@
 
 Runs the same check as tests/test_derivatives.py (positions differenced in
 extended precision at h = 0.01, 0.005, 0.0025, 0.00125 s) on the paper machine
-and on N random assemblable geometries (both branches, random states with every
-rate non-zero), and prints per quantity:
+and on N random assemblable geometries (both branches, both loop solvers, random
+states with every rate non-zero; the draws are seeded, so the table is the same
+every run), for the chain (backend "numpy": loop, picks, every body's motion)
+and for the paper's own pick equations (backend "paper"), and prints per quantity:
 
 - the largest |FD - analytic| at the smallest step, absolute and relative to the
   quantity's natural scale;
@@ -11,7 +13,7 @@ rate non-zero), and prints per quantity:
   that does not fall as h^2 (formula error plus O(h^4));
 - the median observed order log2(e(h) / e(h/2)) over the first halving.
 
-    python benchmarks/fd_errors.py [N]
+    python benchmarks/fd_errors.py [N] [--short]
 """
 
 import sys
@@ -24,18 +26,26 @@ from hypothesis import strategies as st
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 import roadheader as rh  # noqa: E402
-from roadheader.verification import CHECKED, convergence  # noqa: E402
+from roadheader.kinematics.verification import CHECKED, UNITS, convergence  # noqa: E402
 from strategies import machines, states  # noqa: E402
 from test_derivatives import H0, LEVELS, PAPER_STATE, natural_scales  # noqa: E402
 
-worst = {name: {"abs": 0.0, "rel": 0.0, "rich_rel": 0.0, "orders": []} for name in CHECKED}
+ROWS = [(name, "numpy") for name in CHECKED] + [("v", "paper"), ("a", "paper")]
+worst = {row: {"abs": 0.0, "rel": 0.0, "rich_rel": 0.0, "orders": []} for row in ROWS}
 
 
 def measure(machine, state, solver="closed-form"):
-    errors = convergence(machine, state, H0, LEVELS, solver)
+    for backend in ("numpy", "paper"):
+        _measure(machine, state, solver, backend)
+
+
+def _measure(machine, state, solver, backend):
+    errors = convergence(machine, state, H0, LEVELS, solver, backend)
     natural, _ = natural_scales(machine, state)
     for name, errs in errors.items():
-        w = worst[name]
+        if (name, backend) not in worst:  # the loop's quantities are the same for both backends
+            continue
+        w = worst[(name, backend)]
         last = float(np.max(np.abs(errs[-1])))
         w["abs"] = max(w["abs"], last)
         w["rel"] = max(w["rel"], last / natural[name])
@@ -49,7 +59,7 @@ def measure(machine, state, solver="closed-form"):
 def main(n: int) -> None:
     measure(rh.load_machine("paper-2016"), PAPER_STATE)
 
-    @settings(max_examples=n, deadline=None, database=None, suppress_health_check=list(HealthCheck))
+    @settings(max_examples=n, deadline=None, database=None, derandomize=True, suppress_health_check=list(HealthCheck))
     @given(st.data())
     def sample(data):
         m = data.draw(machines())
@@ -57,12 +67,13 @@ def main(n: int) -> None:
 
     sample()
     print(f"finite-difference check: paper machine + {n} random geometries; h = {H0} .. {H0 / 2**(LEVELS - 1)} s")
-    print(f"{'quantity':9} {'max |FD - analytic|':>21} {'relative':>10} {'Richardson rel':>15} {'order':>6}")
-    units = {"omega2": "rad/s", "omega4": "rad/s", "alpha2": "rad/s^2", "alpha4": "rad/s^2", "v": "mm/s", "a": "mm/s^2"}
-    for name, w in worst.items():
-        print(f"{name:9} {w['abs']:13.3e} {units[name]:7} {w['rel']:10.2e} {w['rich_rel']:15.2e} "
+    print(f"{'quantity':18} {'max |FD - analytic|':>21} {'relative':>10} {'Richardson rel':>15} {'order':>6}")
+    for (name, backend), w in worst.items():
+        label = f"{name} ({'paper' if backend == 'paper' else 'chain'})"
+        print(f"{label:18} {w['abs']:13.3e} {UNITS[name]:7} {w['rel']:10.2e} {w['rich_rel']:15.2e} "
               f"{np.median(w['orders']):6.2f}")
 
 
 if __name__ == "__main__":
-    main(int(sys.argv[1]) if len(sys.argv) > 1 else 500)
+    args = [a for a in sys.argv[1:] if a != "--short"]
+    main(5 if "--short" in sys.argv else int(args[0]) if args else 500)

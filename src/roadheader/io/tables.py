@@ -28,6 +28,8 @@ from ..errors import InputError
 from .staging import OutputError
 
 FORMATS = ("csv", "parquet")
+#: Rows formatted as CSV text at once (bounds the memory the text takes).
+CSV_ROWS = 16_384
 _SUFFIXES = {".csv": "csv", ".parquet": "parquet", ".pq": "parquet"}
 #: Input CSVs larger than this are refused (a 10^7-row log of 12 states is about 1.5 GB).
 MAX_CSV_BYTES = 1 << 32
@@ -235,16 +237,20 @@ class TableWriter:
             if self.fmt == "parquet":
                 self._writer.write_table(table.cast(self._schema) if table.schema != self._schema else table)
                 return
-            # Formatting floats is most of the cost; pyarrow's kernels release the GIL, so columns go in parallel.
-            cells = list(_pool().map(_csv_text, (table[name].combine_chunks() for name in table.column_names)))
-            lines = pc.binary_join_element_wise(*cells, ",") if len(cells) > 1 else cells[0]
-            text = pc.binary_join_element_wise(lines, "", "\n")
-            # The joined lines lie end to end in the array's data buffer: write that span as it is.
-            _, offsets, data = text.buffers()
-            ends = np.frombuffer(offsets, dtype=np.int32, count=len(text) + 1, offset=4 * text.offset)
-            self._writer.write(memoryview(data)[ends[0]:ends[-1]])
+            for lo in range(0, table.num_rows, CSV_ROWS):  # the text of a chunk is ~10x its numbers: slice it
+                self._write_csv(table.slice(lo, CSV_ROWS))
         except (OSError, pa.ArrowException) as exc:
             raise OutputError(f"{self.shown}: cannot be written: {exc}") from None
+
+    def _write_csv(self, table: pa.Table) -> None:
+        # Formatting floats is most of the cost; pyarrow's kernels release the GIL, so columns go in parallel.
+        cells = list(_pool().map(_csv_text, (table[name].combine_chunks() for name in table.column_names)))
+        lines = pc.binary_join_element_wise(*cells, ",") if len(cells) > 1 else cells[0]
+        text = pc.binary_join_element_wise(lines, "", "\n")
+        # The joined lines lie end to end in the array's data buffer: write that span as it is.
+        _, offsets, data = text.buffers()
+        ends = np.frombuffer(offsets, dtype=np.int32, count=len(text) + 1, offset=4 * text.offset)
+        self._writer.write(memoryview(data)[ends[0]:ends[-1]])
 
     def _open(self, table: pa.Table) -> None:
         self._names = tuple(table.column_names)
