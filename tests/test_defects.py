@@ -384,7 +384,7 @@ def test_what_a_killed_run_left_is_removed_by_the_next(capsys, tmp_path):
 def test_numba_without_a_writable_cache_compiles_without_it(monkeypatch):
     import numba
 
-    from roadheader.kinematics import kernel
+    from roadheader import compiled
 
     calls = []
     real = numba.njit
@@ -396,7 +396,7 @@ def test_numba_without_a_writable_cache_compiles_without_it(monkeypatch):
         return real(*args, **kw)
 
     monkeypatch.setattr(numba, "njit", njit)
-    f = kernel._jit()(lambda x: x + 1)
+    f = compiled.jit()(lambda x: x + 1)
     assert calls == [True, False] and f(1) == 2
 
 

@@ -6,11 +6,11 @@ from pathlib import Path
 
 import click
 
-from ..io.loaders import load_machine, load_scenario
+from ..io.loaders import load_machine, load_rock, load_scenario
 from ..io.staging import Outputs
 from .app import (
     PRESET, PROGRESS_MIN_ROWS, FiniteFloat, cli, echo, format_option, machine_option, progress, solver_option,
-    speed_option, threads_option, threads_used,
+    speed_option, threads_option, threads_used, warn,
 )
 
 
@@ -38,21 +38,26 @@ def simulate_cmd(machine_spec: str, scenario_spec: str, out_dir: Path, fmt: str,
     from ..runs.simulate import note_lines, run_lines, write_run
 
     machine, scenario = load_machine(machine_spec), load_scenario(scenario_spec)
+    rock = load_rock(rock_spec) if rock_spec is not None else None
     if dt is not None:
         scenario = scenario.replace(dt=dt)
     threads = threads_used(threads)
     extra = ("speed",) if with_speed else ()
     n = scenario.n_states
     lines = []
+    costs = None
     with Outputs() as out:
         tmp = out.directory(out_dir)
         with progress(n, "simulating", show=n * machine.n_picks > PROGRESS_MIN_ROWS) as bar:
             report = write_run(tmp, machine, scenario, fmt, solver, threads, extra, figures, bar)
         lines += run_lines(report)
-        if rock_spec is not None or with_dynamics:
-            from ..runs.dynamics import loads_and_dynamics
+        if rock is not None or with_dynamics:
+            from ..runs.dynamics import write_costs
 
-            lines += loads_and_dynamics(tmp, machine, scenario, rock_spec, with_dynamics, fmt, figures, report.files)
+            costs = write_costs(tmp, machine, scenario, rock, with_dynamics, fmt, figures=figures, threads=threads,
+                                solver=solver)
+            lines += costs.lines
+            report.files += costs.files
         if with_view:
             from ..runs.view import scenario_page
 
@@ -61,5 +66,7 @@ def simulate_cmd(machine_spec: str, scenario_spec: str, out_dir: Path, fmt: str,
     for line in lines:
         echo(line)
     echo(f"  wrote {len(report.files)} files into {out_dir}: " + ", ".join(report.files))
+    for w in costs.warnings if costs is not None else ():
+        warn(w)
     for line in note_lines(machine, scenario):
         echo(line)

@@ -5,10 +5,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ..cutting.rock import Rock
 from ..cutting.section import Section
 from ..model.machine import Machine
 from ..motion.scenario import Scenario
 from .schemas.machine import machine_from_file_data
+from .schemas.rock import rock_from_file_data
 from .schemas.scenario import scenario_from_file_data
 from .schemas.section import section_from_file_data
 from .tomlfile import read_toml
@@ -30,3 +32,9 @@ def load_section(spec: str | Path) -> Section:
     """A section TOML file, or a preset by name (``rect-4.5x3.5``, ``arch-5x4``)."""
     data, source, is_preset = read_toml(spec, "section")
     return section_from_file_data(data, source, None if is_preset else Path(spec).parent)
+
+
+def load_rock(spec: str | Path) -> Rock:
+    """A rock TOML file, or a preset by name (``sandstone-60``, ``limestone-100``, ``coal-20``)."""
+    data, source, _ = read_toml(spec, "rock")
+    return rock_from_file_data(data, source)

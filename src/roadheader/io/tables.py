@@ -191,9 +191,9 @@ def _csv_text(array: pa.Array) -> pa.Array:
         text = pc.cast(array.cast(pa.float64()), pa.string())
         # Whole numbers print without a point ("1", "-0"); give those cells one, so readers see a float.
         whole = pc.fill_null(pc.match_substring_regex(text, "^-?[0-9]+$"), False)
-        if not pc.any(whole).as_py():
-            return text
-        return pc.replace_with_mask(text, whole, pc.binary_join_element_wise(pc.filter(text, whole), ".0", ""))
+        if pc.any(whole).as_py():
+            text = pc.replace_with_mask(text, whole, pc.binary_join_element_wise(pc.filter(text, whole), ".0", ""))
+        return pc.fill_null(text, "")                      # a missing value (null) is an empty cell
     if pa.types.is_string(t) or pa.types.is_large_string(t):
         needs = pc.match_substring_regex(array, '[,"\r\n]')
         quoted = pc.binary_join_element_wise('"', pc.replace_substring(array, '"', '""'), '"', "")

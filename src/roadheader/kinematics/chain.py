@@ -35,7 +35,7 @@ and a point ``r`` fixed in a body (body frame) moves as
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -61,6 +61,17 @@ class LinkMotion:
     alpha: np.ndarray
     velocity: np.ndarray
     acceleration: np.ndarray
+    packed: np.ndarray | None = field(default=None, repr=False, compare=False)
+
+    def pack(self) -> np.ndarray:
+        """The motion as the compiled kernels' packed ``(n, 6, 24)`` float64 array (C-contiguous): per body
+        origin, rotation (row-major), omega, alpha, velocity, acceleration (:mod:`~roadheader.kinematics.kernel`).
+        The compiled kinematics fills that array itself: it is returned as it is."""
+        if self.packed is not None:
+            return self.packed
+        n = self.origin.shape[0]
+        return np.ascontiguousarray(np.concatenate([self.origin, self.rotation.reshape(n, 6, 9), self.omega,
+                                                    self.alpha, self.velocity, self.acceleration], axis=-1))
 
     def points(self, body: int, r) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Position, velocity, acceleration ``(n, m, 3)`` of points ``r`` ``(m, 3)`` mm fixed in ``body``."""

@@ -11,8 +11,7 @@ The arithmetic is that of :mod:`~roadheader.kinematics.chain` (the readable NumP
 form, which the tests hold this to, 1e-12 relative) written on scalars:
 the loop closure (closed form, or theta2 given by the caller for Newton), the six
 links by the rigid-body recursion, then every pick carried by the head link.
-``fastmath={"contract"}`` lets LLVM fuse multiply-adds (as gcc -O3 does in C);
-no other fast-math flag is set, so NaN and infinities keep their meaning.
+The options and helpers are :mod:`roadheader.compiled`'s.
 
 How it keeps up with C (benchmarks/bench_kernel.py times it against a hand-written
 C version, gcc -O3 -march=native): the per-state work is one loop whose helpers
@@ -45,6 +44,7 @@ import threading
 import numba
 import numpy as np
 
+from ..compiled import OPTIONS, cross, half_open, inline, jit, rot, rot_z
 from ..model import bounds
 from ..model.geometry import Geometry
 from .loop import SINGULAR_TOLERANCE
@@ -74,80 +74,34 @@ def pack(geom: Geometry, limits: np.ndarray) -> np.ndarray:
                      math.sin(c.phi), c.branch, *c.interval, *STATE_BOUNDS, *np.asarray(limits).ravel()])
 
 
-def _jit(**options):
-    """numba.njit with the machine code cached on disk when some cache directory is writable.
-
-    numba raises at decoration time when it finds no writable place for its cache (a read-only install and
-    no writable home, as in some containers); then the kernels compile at each start instead.
-    """
-    def wrap(f):
-        try:
-            return numba.njit(cache=True, **options)(f)
-        except RuntimeError as exc:
-            if "cannot cache" not in str(exc):
-                raise
-            return numba.njit(cache=False, **options)(f)
-    return wrap
-
-
-_inline = numba.njit(inline="always", fastmath={"contract"}, error_model="numpy")
-_kernel_options = dict(nogil=True, fastmath={"contract"}, error_model="numpy")
-
-
-@_inline
-def _half_open(angle):
-    """atan2's [-pi, pi] made (-pi, pi], as wrap_angle reports angles."""
-    return angle + 2 * math.pi if angle <= -math.pi else angle
-
-
-@_inline
-def _cross(a0, a1, a2, b0, b1, b2):
-    return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
-
-
-@_inline
-def _rot(R, x0, x1, x2):
-    """R (9-tuple, row-major) times x."""
-    return (R[0] * x0 + R[1] * x1 + R[2] * x2, R[3] * x0 + R[4] * x1 + R[5] * x2,
-            R[6] * x0 + R[7] * x1 + R[8] * x2)
-
-
-@_inline
-def _rot_z(R, c, s):
-    """R Rz(angle) for R a 9-tuple, cos and sin of the angle."""
-    return (R[0] * c + R[1] * s, R[1] * c - R[0] * s, R[2],
-            R[3] * c + R[4] * s, R[4] * c - R[3] * s, R[5],
-            R[6] * c + R[7] * s, R[7] * c - R[6] * s, R[8])
-
-
-@_inline
+@inline
 def _carry(o, w, al, v, a, r0, r1, r2):
     """A child's origin velocity and acceleration at rho = (r0, r1, r2) from the parent's origin
     (the parent's o, omega, alpha, v, a)."""
-    c0, c1, c2 = _cross(w[0], w[1], w[2], r0, r1, r2)
-    d0, d1, d2 = _cross(w[0], w[1], w[2], c0, c1, c2)
-    e0, e1, e2 = _cross(al[0], al[1], al[2], r0, r1, r2)
+    c0, c1, c2 = cross(w[0], w[1], w[2], r0, r1, r2)
+    d0, d1, d2 = cross(w[0], w[1], w[2], c0, c1, c2)
+    e0, e1, e2 = cross(al[0], al[1], al[2], r0, r1, r2)
     return ((o[0] + r0, o[1] + r1, o[2] + r2), (v[0] + c0, v[1] + c1, v[2] + c2),
             (a[0] + e0 + d0, a[1] + e1 + d1, a[2] + e2 + d2))
 
 
-@_inline
+@inline
 def _spin(w, al, u0, u1, u2, rate, accel):
     """A revolute child's omega, alpha: the parent's plus rate u, accel u + omega_p x (rate u)."""
-    c0, c1, c2 = _cross(w[0], w[1], w[2], rate * u0, rate * u1, rate * u2)
+    c0, c1, c2 = cross(w[0], w[1], w[2], rate * u0, rate * u1, rate * u2)
     return ((w[0] + rate * u0, w[1] + rate * u1, w[2] + rate * u2),
             (al[0] + accel * u0 + c0, al[1] + accel * u1 + c1, al[2] + accel * u2 + c2))
 
 
-@_inline
+@inline
 def _slide(w, v, a, u0, u1, u2, rate, accel):
     """A prismatic child's extra velocity rate u and acceleration 2 omega_p x (rate u) + accel u."""
-    c0, c1, c2 = _cross(w[0], w[1], w[2], rate * u0, rate * u1, rate * u2)
+    c0, c1, c2 = cross(w[0], w[1], w[2], rate * u0, rate * u1, rate * u2)
     return ((v[0] + rate * u0, v[1] + rate * u1, v[2] + rate * u2),
             (a[0] + 2 * c0 + accel * u0, a[1] + 2 * c1 + accel * u1, a[2] + 2 * c2 + accel * u2))
 
 
-@_inline
+@inline
 def _loop_closure(g, lY, lYd, lYdd, th2, use_given):
     """The loop (loop.py): flag bits, then theta2, cos, sin, omega2, alpha2, theta4, cos, sin, omega4, alpha4,
     b1, dtheta2/dl_Y, dtheta4/dl_Y.  ``g`` is the packed geometry as a tuple; ``th2`` used if ``use_given``."""
@@ -167,7 +121,7 @@ def _loop_closure(g, lY, lYd, lYdd, th2, use_given):
     else:  # cos and sin of phi + branch acos(x)
         c2 = cphi * x - branch * sphi * root
         s2 = sphi * x + branch * cphi * root
-        th2 = _half_open(math.atan2(s2, c2))
+        th2 = half_open(math.atan2(s2, c2))
     R2r3x, R2r3y = c2 * r3x - s2 * r3y, s2 * r3x + c2 * r3y
     g1x, g1y = -s2 * r3x - c2 * r3y, c2 * r3x - s2 * r3y       # R2 Sz r3
     b1 = dx * g1x + dy * g1y
@@ -176,7 +130,7 @@ def _loop_closure(g, lY, lYd, lYdd, th2, use_given):
         flag |= SINGULAR
         b1 = math.nan
     cx, cy = dx + R2r3x, dy + R2r3y                            # the cylinder O4 -> O5, length l_Y
-    th4 = _half_open(math.atan2(cy, cx))
+    th4 = half_open(math.atan2(cy, cx))
     ln = math.sqrt(cx * cx + cy * cy)
     c4, s4 = cx / ln, cy / ln
     G1 = -s4 * g1x + c4 * g1y                                  # e2 . R4^T R2 Sz r3
@@ -189,7 +143,7 @@ def _loop_closure(g, lY, lYd, lYdd, th2, use_given):
     return flag, th2, c2, s2, w2, a2, th4, c4, s4, w4, a4, b1, k2, k2 * G1 / lY
 
 
-@_inline
+@inline
 def _chain(g, th1, w1, a1, c2, s2, w2, a2, lS, lSd, lSdd, th3, w3, a3, c4, s4, w4, a4, lY, lYd, lYdd):
     """The six links (chain.py), each as (origin, rotation 9-tuple row-major, omega, alpha, v, a)."""
     l_Z, l_J = g[0], g[1]
@@ -200,20 +154,20 @@ def _chain(g, th1, w1, a1, c2, s2, w2, a2, lS, lSd, lSdd, th3, w3, a3, c4, s4, w
     turntable = (zero, R1, w_t, al_t, zero, zero)
     zt0, zt1, zt2 = s1, 0.0, c1                                # the turntable's z axis
     o, v, a = _carry(zero, w_t, al_t, zero, zero, c1 * l_Z, 0.0, -s1 * l_Z)
-    Rb = _rot_z(R1, c2, s2)
+    Rb = rot_z(R1, c2, s2)
     w_b, al_b = _spin(w_t, al_t, zt0, zt1, zt2, w2, a2)
     boom = (o, Rb, w_b, al_b, v, a)
     L = l_J + lS
     o, v, a = _carry(o, w_b, al_b, v, a, L * Rb[0], L * Rb[3], L * Rb[6])
     v, a = _slide(w_b, v, a, Rb[0], Rb[3], Rb[6], lSd, lSdd)
     sleeve = (o, Rb, w_b, al_b, v, a)
-    r0, r1_, r2_ = _rot(Rb, g[2], g[3], g[4])
+    r0, r1_, r2_ = rot(Rb, g[2], g[3], g[4])
     o, v, a = _carry(o, w_b, al_b, v, a, r0, r1_, r2_)
     w_h, al_h = _spin(w_b, al_b, Rb[2], Rb[5], Rb[8], w3, a3)
-    head = (o, _rot_z(Rb, math.cos(th3), math.sin(th3)), w_h, al_h, v, a)
-    r0, r1_, r2_ = _rot(R1, g[8], g[9], g[10])
+    head = (o, rot_z(Rb, math.cos(th3), math.sin(th3)), w_h, al_h, v, a)
+    r0, r1_, r2_ = rot(R1, g[8], g[9], g[10])
     o, v, a = _carry(zero, w_t, al_t, zero, zero, r0, r1_, r2_)
-    Rc = _rot_z(R1, c4, s4)
+    Rc = rot_z(R1, c4, s4)
     w_c, al_c = _spin(w_t, al_t, zt0, zt1, zt2, w4, a4)
     barrel = (o, Rc, w_c, al_c, v, a)
     o, v, a = _carry(o, w_c, al_c, v, a, lY * Rc[0], lY * Rc[3], lY * Rc[6])
@@ -222,7 +176,7 @@ def _chain(g, th1, w1, a1, c2, s2, w2, a2, lS, lSd, lSdd, th3, w3, a3, c4, s4, w
     return turntable, boom, sleeve, head, barrel, rod
 
 
-@_inline
+@inline
 def _within(g, th1, w1, a1, lY, lYd, lYdd, lS, lSd, lSdd, th3, w3, a3):
     """Every state value finite and within the physical bounds, and the strokes within ``[limits]``."""
     return (abs(th1) <= g[21] and abs(w1) <= g[22] and abs(a1) <= g[23] and abs(lY) <= g[24] and abs(lYd) <= g[25]
@@ -231,7 +185,7 @@ def _within(g, th1, w1, a1, lY, lYd, lYdd, lS, lSd, lSdd, th3, w3, a3):
             and g[33] <= lY <= g[34] and g[35] <= lS <= g[36] and g[37] <= th1 <= g[38])
 
 
-@_inline
+@inline
 def _evaluate(lo, hi, geo, states, r1, theta2_given, use_given, links, position, velocity, acceleration, loop, flags):
     """States ``lo .. hi - 1``: loop, links, picks; returns how many were flagged.
 
@@ -277,10 +231,10 @@ def _evaluate(lo, hi, geo, states, r1, theta2_given, use_given, links, position,
         for j in range(p):
             s = U3 * j
             q = base + s
-            x0, x1, x2 = _rot(R, r1[s], r1[s + U1], r1[s + U2])
-            c0, c1, c2_ = _cross(w0, w1_, w2_, x0, x1, x2)
-            d0, d1, d2 = _cross(w0, w1_, w2_, c0, c1, c2_)
-            e0, e1, e2 = _cross(al0, al1, al2, x0, x1, x2)
+            x0, x1, x2 = rot(R, r1[s], r1[s + U1], r1[s + U2])
+            c0, c1, c2_ = cross(w0, w1_, w2_, x0, x1, x2)
+            d0, d1, d2 = cross(w0, w1_, w2_, c0, c1, c2_)
+            e0, e1, e2 = cross(al0, al1, al2, x0, x1, x2)
             position[q], position[q + U1], position[q + U2] = o0 + x0, o1 + x1, o2 + x2
             velocity[q], velocity[q + U1], velocity[q + U2] = v0 + c0, v1 + c1, v2 + c2_
             acceleration[q] = a0 + e0 + d0
@@ -289,7 +243,7 @@ def _evaluate(lo, hi, geo, states, r1, theta2_given, use_given, links, position,
     return flagged
 
 
-@numba.njit(fastmath={"contract"}, error_model="numpy")
+@numba.njit(**OPTIONS)
 def _evaluate_block(lo, hi, geo, states, r1, theta2_given, use_given, links, position, velocity, acceleration,
                     loop, flags):
     # A function of its own, called once per block of states: numba's parfor analysis cannot follow the
@@ -305,13 +259,13 @@ BLOCK = 64
 # Two drivers of the one body: serial for small batches (no thread start-up), parallel for big ones.
 # They must be distinct functions: numba's on-disk cache is keyed by the function, and one
 # function compiled both ways would load the serial code for the parallel driver.
-@_jit(**_kernel_options)
+@jit(nogil=True)
 def forward_serial(geo, states, r1, theta2_given, use_given, links, position, velocity, acceleration, loop, flags):
     return _evaluate(0, states.shape[1], geo, states, r1, theta2_given, use_given, links, position, velocity,
                      acceleration, loop, flags)
 
 
-@_jit(parallel=True, **_kernel_options)
+@jit(nogil=True, parallel=True)
 def forward_parallel(geo, states, r1, theta2_given, use_given, links, position, velocity, acceleration, loop, flags):
     n = states.shape[1]
     blocks = (n + BLOCK - 1) // BLOCK

@@ -109,7 +109,7 @@ def unpack_links(links: np.ndarray) -> LinkMotion:
     n = links.shape[0]
     return LinkMotion(links[..., kernel.ORIGIN], links[..., kernel.ROTATION].reshape(n, 6, 3, 3),
                       links[..., kernel.OMEGA], links[..., kernel.ALPHA], links[..., kernel.VELOCITY],
-                      links[..., kernel.ACCELERATION])
+                      links[..., kernel.ACCELERATION], packed=links)
 
 
 def forward_kinematics(model: Model, data: Data, threads: int = 1) -> Data:

@@ -20,7 +20,7 @@ from .bounds import MAX_ANGLE, MAX_LENGTH
 from .geometry import Geometry
 from .head import CuttingHead
 from .picks import Picks
-from .values import value_class
+from .values import cached, value_class
 
 LIMIT_KEYS = ("l_Y", "l_S", "H", "theta1")
 
@@ -129,3 +129,13 @@ class Machine:
     @property
     def n_picks(self) -> int:
         return self.all_picks.n
+
+
+def _with_centre_pick(machine: Machine) -> Machine:
+    return machine.replace(picks=Picks.explicit(("O3",), [[0.0, 0.0, 0.0]]), head=None)
+
+
+def centre_machine(machine: Machine) -> Machine:
+    """``machine`` with the head centre O3 as its one pick (built once per machine): for the runs that need
+    the links' motion and not the picks' (the cutting kernel and the dynamics carry the picks themselves)."""
+    return cached(machine, "centre", _with_centre_pick)

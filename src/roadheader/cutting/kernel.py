@@ -1,0 +1,295 @@
+"""The compiled cutting kernel: depth of cut, force and rock removal of every pick at every state, in time order.
+
+The rock surface is a height field over the face plane (:mod:`~roadheader.cutting.surface`): a grid of cells
+in (z, y) with spacing h, each holding ``x_s``, the depth to which rock has been removed along the ray parallel
+to x through its centre (rock occupies ``x >= x_s``).  Each cell also remembers which pass raised it last and its
+value before that pass: a pick's *pass* is a run of consecutive states in which it removes rock, and a pick
+must not see the rock it removed itself a step ago as the surface it cuts.
+
+Per state, in two passes over the picks (so that no pick sees another's cut of the same instant):
+
+1. **depth and force.**  The tip ``p = o3 + R r1`` and its velocity ``v = v3 + omega x (R r1)`` come from the
+   head link.  With ``x_s`` the surface before this pick's pass (interpolated bilinearly), the tip is in rock
+   where ``p_x > x_s``; its depth of cut d is its distance to that surface measured back along ``n``, the
+   outward normal of the envelope at the tip (the surface a pick leaves behind: normal to the cutting
+   direction to within the feed over the tip speed): the root of ``(p - s n)_x = x_s((p - s n)_z, (p - s n)_y)``,
+   kept in a bracket and found by regula falsi to 1e-4 mm.  Measured along the normal rather than along x, the
+   depth stays well conditioned where the surface is nearly parallel to x (at the top and bottom of the cut).
+   Then ``Fc = C d^2``
+   (:mod:`~roadheader.cutting.rock`), ``Fn = normal_ratio Fc``, and the rock's force on the tip is
+   ``F = -Fc t - Fn m``, with ``t = v / |v|`` and ``m`` the pick's (outward) axis made normal to ``t``: Fn
+   pushes the pick out of the rock, back along its axis.  The head drive's torque against cutting is
+   ``T3 = -u . sum (p - o3) x F`` (u the head axis), the power the rock absorbs ``P = sum Fc |v| = -sum F . v``.
+2. **rock removal.**  Each pick cuts a band: its footprint, the polyline A -> tip -> B along the head's profile
+   (:class:`~roadheader.model.picks.Picks`).  The footprint's sweep from the last state to this one (two
+   quadrilaterals, four triangles) is rasterized into the grid: every cell whose centre lies in it gets
+   ``x_s = max(x_s, x)`` with x interpolated linearly over its triangle.  A sweep thinner than a cell (a
+   footprint turning over the top or bottom of the head, or moving along x) is split at its position half a
+   step in (the cubic through the positions and velocities at both ends), so that the cells its arc reaches
+   beyond the chord are cut too.  The raised amounts times h^2 are the volume removed.
+
+Units inside: mm, s, N; T3 is returned in N m and P in kW.  The first state of a run only places the picks
+(there is no sweep before it): its depths are 0.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from ..compiled import cross, inline, jit, rot
+
+#: Per-state outputs: T3 (N m), P (kW), picks in rock, volume removed (mm^3).
+STATE_ROWS = 4
+#: The depth of cut's root finding: its tolerance (mm; on the depth and on the residual) and most evaluations.
+DEPTH_TOLERANCE = 1e-4
+MAX_ITERATIONS = 40
+
+
+@inline
+def _cell(z, y, z0, y0, inv_h, nz, ny):
+    """The grid cell below (z, y) and the offsets in it, for bilinear interpolation: ok, iy, iz, ay, az."""
+    fz, fy = (z - z0) * inv_h, (y - y0) * inv_h
+    iz, iy = int(math.floor(fz)), int(math.floor(fy))
+    return 0 <= iz < nz - 1 and 0 <= iy < ny - 1, iy, iz, fy - iy, fz - iz
+
+
+@inline
+def _surface(x, before, tag, current):
+    """A cell's surface as a pick in pass ``current`` sees it: before that pass, if the pass raised the cell."""
+    return before if tag == current else x
+
+
+@inline
+def _carried(o, R, w, v, x0, x1, x2):
+    """The point fixed at (x0, x1, x2) in a link (origin o, rotation R, omega w, origin velocity v): its
+    position and velocity."""
+    q0, q1, q2 = rot(R, x0, x1, x2)
+    c0, c1, c2 = cross(w[0], w[1], w[2], q0, q1, q2)
+    return (o[0] + q0, o[1] + q1, o[2] + q2), (v[0] + c0, v[1] + c1, v[2] + c2)
+
+
+@inline
+def _hermite_mid(p0, p1, v0, v1, eighth_dt):
+    """The point half way along the cubic from p0 (velocity v0) to p1 (v1) over dt: (p0 + p1) / 2 +
+    (v0 - v1) dt / 8."""
+    return (0.5 * (p0[0] + p1[0]) + (v0[0] - v1[0]) * eighth_dt, 0.5 * (p0[1] + p1[1]) + (v0[1] - v1[1]) * eighth_dt,
+            0.5 * (p0[2] + p1[2]) + (v0[2] - v1[2]) * eighth_dt)
+
+
+@inline
+def _by_height(P0, P1, P2):
+    """The triangle's vertices ordered by y (the face plane's height)."""
+    if P0[1] > P1[1]:
+        P0, P1 = P1, P0
+    if P1[1] > P2[1]:
+        P1, P2 = P2, P1
+    if P0[1] > P1[1]:
+        P0, P1 = P1, P0
+    return P0, P1, P2
+
+
+@inline
+def _slope(a, b):
+    """dz/dy along the edge a -> b (0 for a level edge)."""
+    dy = b[1] - a[1]
+    return (b[2] - a[2]) / dy if dy != 0.0 else 0.0
+
+
+@jit(nogil=True)
+def cut(head, dt, r1, axes, foot, normals, coef, normal_ratio, grid, before, tag, z0, y0, h, face_x,
+        last_head, last_tip_x, pass_id, cut_last, has_prev, passes, depth, Fc, Fn, F, state, pick_volume):
+    """Cut the states of one chunk (module docstring), in order.
+
+    ``head`` ``(n, 24)`` the head link (kinematics kernel layout); ``dt`` ``(n,)`` s since the state before;
+    head-frame pick data ``r1``, ``axes``, ``normals`` ``(p, 3)``, ``foot`` ``(p, 2, 3)`` (footprint ends),
+    ``coef`` ``(p,)`` N/mm^2.  The surface: ``grid`` ``(ny, nz)`` mm (cell (0, 0) centred at (z0, y0), spacing
+    h), and per cell ``before`` (mm) and ``tag`` (int32, the pass that raised it last; 0: none).  Carried from chunk to
+    chunk: ``last_head`` ``(24,)`` the head link at the state before, ``last_tip_x`` ``(p,)`` the tips' x then,
+    ``pass_id`` (each pick's current pass) and ``cut_last`` ``(p,)``, ``has_prev`` ``(1,)``, ``passes`` ``(1,)``
+    the passes so far.
+    Outputs: ``depth``, ``Fc``, ``Fn`` ``(n, p)``, ``F`` ``(n, p, 3)``, ``state`` ``(4, n)``,
+    ``pick_volume`` ``(p,)`` mm^3 (added to).
+    """
+    n, p = head.shape[0], r1.shape[0]
+    ny, nz = grid.shape
+    inv_h = 1.0 / h
+    cell = h * h
+    reach = np.empty(p)                                    # how far a footprint end is from its tip, at most
+    for j in range(p):
+        reach[j] = max(math.sqrt((foot[j, 0, 0] - r1[j, 0]) ** 2 + (foot[j, 0, 1] - r1[j, 1]) ** 2
+                                 + (foot[j, 0, 2] - r1[j, 2]) ** 2),
+                       math.sqrt((foot[j, 1, 0] - r1[j, 0]) ** 2 + (foot[j, 1, 1] - r1[j, 1]) ** 2
+                                 + (foot[j, 1, 2] - r1[j, 2]) ** 2))
+    radius = np.empty(p)                                   # how far a tip is from O3: the deepest cut it can make
+    for j in range(p):
+        radius[j] = math.sqrt(r1[j, 0] ** 2 + r1[j, 1] ** 2 + r1[j, 2] ** 2)
+    tip_x = np.empty(p)
+    for i in range(n):
+        o = (head[i, 0], head[i, 1], head[i, 2])
+        R = (head[i, 3], head[i, 4], head[i, 5], head[i, 6], head[i, 7], head[i, 8], head[i, 9], head[i, 10],
+             head[i, 11])
+        w0, w1, w2 = head[i, 12], head[i, 13], head[i, 14]
+        v = (head[i, 18], head[i, 19], head[i, 20])
+        u0, u1, u2 = R[2], R[5], R[8]                          # the head axis, inertial
+        cuts = has_prev[0] == 1 and dt[i] > 0
+        torque = 0.0
+        power = 0.0
+        in_rock = 0
+        # --- pass 1: depth of cut and force of every pick, against the rock as it was before its pass
+        for j in range(p):
+            r0, r1_, r2_ = rot(R, r1[j, 0], r1[j, 1], r1[j, 2])
+            tx, ty, tz = o[0] + r0, o[1] + r1_, o[2] + r2_
+            tip_x[j] = tx
+            d = 0.0
+            nx = R[0] * normals[j, 0] + R[1] * normals[j, 1] + R[2] * normals[j, 2]
+            if cuts and tx > face_x and nx > 0.0:
+                ny_ = R[3] * normals[j, 0] + R[4] * normals[j, 1] + R[5] * normals[j, 2]
+                nz_ = R[6] * normals[j, 0] + R[7] * normals[j, 1] + R[8] * normals[j, 2]
+                current = pass_id[j] if cut_last[j] == 1 else 0  # 0: no pass yet, no cell is its own
+                # f(s): how far the point s back along the normal is in rock (x beyond the surface as it was
+                # before this pass): f(0) > 0 when the tip is in rock, f(d) = 0 at the depth of cut.  The surface
+                # is only piecewise smooth (bilinear cells, and other passes' cuts), so the root is kept in a
+                # bracket [lo, hi] with f(lo) > 0 >= f(hi): first from the flat-face estimate f(0) / n_x (doubled
+                # until it brackets, at most the tip's radius), then by regula falsi (Illinois).
+                lo = flo = hi = fhi = s = 0.0
+                bracketed = False
+                kept = 0
+                for it in range(MAX_ITERATIONS):
+                    ok, iy, iz, ay, az = _cell(tz - s * nz_, ty - s * ny_, z0, y0, inv_h, nz, ny)
+                    if not ok:
+                        break
+                    s00 = _surface(grid[iy, iz], before[iy, iz], tag[iy, iz], current)
+                    s01 = _surface(grid[iy, iz + 1], before[iy, iz + 1], tag[iy, iz + 1], current)
+                    s10 = _surface(grid[iy + 1, iz], before[iy + 1, iz], tag[iy + 1, iz], current)
+                    s11 = _surface(grid[iy + 1, iz + 1], before[iy + 1, iz + 1], tag[iy + 1, iz + 1], current)
+                    f = tx - s * nx - ((1 - az) * (1 - ay) * s00 + az * (1 - ay) * s01 + (1 - az) * ay * s10
+                                       + az * ay * s11)
+                    if it == 0:
+                        if not f > 0.0:
+                            break                              # the tip is not in rock
+                        flo = f
+                        s = d = min(f / nx, radius[j])
+                        continue
+                    d = s
+                    if abs(f) <= DEPTH_TOLERANCE:
+                        break
+                    if f > 0.0:
+                        lo, flo = s, f
+                        if kept == 1:
+                            fhi *= 0.5                         # Illinois: the end kept twice counts half
+                        kept = 1
+                    else:
+                        hi, fhi, bracketed = s, f, True
+                        if kept == -1:
+                            flo *= 0.5
+                        kept = -1
+                    if not bracketed:
+                        if s >= radius[j]:
+                            break
+                        s = min(2.0 * s, radius[j])
+                    elif hi - lo <= DEPTH_TOLERANCE:
+                        break
+                    else:
+                        s = hi - fhi * (hi - lo) / (fhi - flo)
+            fc = coef[j] * d * d
+            fn = normal_ratio * fc
+            fx = fy = fz = speed = 0.0
+            if fc > 0.0:
+                c0, c1, c2 = cross(w0, w1, w2, r0, r1_, r2_)
+                vx, vy, vz = v[0] + c0, v[1] + c1, v[2] + c2
+                speed = math.sqrt(vx * vx + vy * vy + vz * vz)
+            if fc > 0.0 and speed > 0.0:
+                ex, ey, ez = vx / speed, vy / speed, vz / speed
+                a0, a1, a2 = rot(R, axes[j, 0], axes[j, 1], axes[j, 2])
+                along = a0 * ex + a1 * ey + a2 * ez
+                m0, m1, m2 = a0 - along * ex, a1 - along * ey, a2 - along * ez
+                mm = math.sqrt(m0 * m0 + m1 * m1 + m2 * m2)
+                if mm > 0.0:
+                    m0, m1, m2 = m0 / mm, m1 / mm, m2 / mm
+                fx, fy, fz = -fc * ex - fn * m0, -fc * ey - fn * m1, -fc * ez - fn * m2
+                k0, k1, k2 = cross(r0, r1_, r2_, fx, fy, fz)
+                torque -= u0 * k0 + u1 * k1 + u2 * k2
+                power += fc * speed
+                in_rock += 1
+            depth[i, j], Fc[i, j], Fn[i, j] = d, fc, fn
+            F[i, j, 0], F[i, j, 1], F[i, j, 2] = fx, fy, fz
+        # --- pass 2: every pick's footprint sweep removes rock.  The footprints are carried by the head
+        # link (now and at the state before), for the picks whose sweep can reach past the face.
+        removed = 0.0
+        Lo = (last_head[0], last_head[1], last_head[2])
+        LR = (last_head[3], last_head[4], last_head[5], last_head[6], last_head[7], last_head[8], last_head[9],
+              last_head[10], last_head[11])
+        Lw = (last_head[12], last_head[13], last_head[14])
+        Lv = (last_head[18], last_head[19], last_head[20])
+        eighth_dt = 0.125 * dt[i]
+        for j in range(p):
+            mine = 0.0
+            if has_prev[0] == 1 and max(tip_x[j], last_tip_x[j]) + reach[j] > face_x:
+                if cut_last[j] == 0:  # a new pass (tagged now; it takes the id only if it removes rock)
+                    passes[0] += 1
+                    pass_id[j] = passes[0]
+                current = pass_id[j]
+                pa, va = _carried(Lo, LR, Lw, Lv, foot[j, 0, 0], foot[j, 0, 1], foot[j, 0, 2])
+                pt, vt = _carried(Lo, LR, Lw, Lv, r1[j, 0], r1[j, 1], r1[j, 2])
+                pb, vb = _carried(Lo, LR, Lw, Lv, foot[j, 1, 0], foot[j, 1, 1], foot[j, 1, 2])
+                ca, wa = _carried(o, R, (w0, w1, w2), v, foot[j, 0, 0], foot[j, 0, 1], foot[j, 0, 2])
+                ct, wt = _carried(o, R, (w0, w1, w2), v, r1[j, 0], r1[j, 1], r1[j, 2])
+                cb, wb = _carried(o, R, (w0, w1, w2), v, foot[j, 1, 0], foot[j, 1, 1], foot[j, 1, 2])
+                # A sweep thinner than a cell (a footprint turning over the top or bottom of the head, or moving
+                # along x) follows its path: it is split at the footprint's position half a step in, from the
+                # positions and velocities at both ends (cubic Hermite), so that the cells its arc reaches beyond
+                # the chord are cut too.
+                side = math.sqrt((cb[2] - ca[2]) ** 2 + (cb[1] - ca[1]) ** 2)
+                area = 0.5 * abs((cb[2] - pa[2]) * (ca[1] - pb[1]) - (ca[2] - pb[2]) * (cb[1] - pa[1]))
+                if area >= 0.5 * h * side:
+                    xa, xt, xb = ca, ct, cb                    # one sweep, and an empty second
+                else:
+                    xa, xt, xb = (_hermite_mid(pa, ca, va, wa, eighth_dt), _hermite_mid(pt, ct, vt, wt, eighth_dt),
+                                  _hermite_mid(pb, cb, vb, wb, eighth_dt))
+                # (the loops are written here, not in helpers: an array passed to a helper costs numba an atomic
+                # reference count per call; the triangles are unrolled at compile time)
+                for tri in numba.literal_unroll(((pa, pt, xt), (pa, xt, xa), (pt, pb, xb), (pt, xb, xt),
+                                                 (xa, xt, ct), (xa, ct, ca), (xt, xb, cb), (xt, cb, ct))):
+                    P0, P1, P2 = tri
+                    det = (P1[2] - P0[2]) * (P2[1] - P0[1]) - (P2[2] - P0[2]) * (P1[1] - P0[1])
+                    if det == 0.0:
+                        continue  # a level triangle (the empty second sweep)
+                    cz = ((P1[0] - P0[0]) * (P2[1] - P0[1]) - (P2[0] - P0[0]) * (P1[1] - P0[1])) / det
+                    cy = ((P1[2] - P0[2]) * (P2[0] - P0[0]) - (P2[2] - P0[2]) * (P1[0] - P0[0])) / det
+                    top = max(P0[0], P1[0], P2[0])
+                    V0, V1, V2 = _by_height(P0, P1, P2)
+                    long, lower, upper = _slope(V0, V2), _slope(V0, V1), _slope(V1, V2)
+                    iy0 = max(int(math.ceil((V0[1] - y0) * inv_h)), 0)
+                    iy1 = min(int(math.floor((V2[1] - y0) * inv_h)), ny - 1)
+                    for iy in range(iy0, iy1 + 1):
+                        yc = y0 + iy * h
+                        za = V0[2] + (yc - V0[1]) * long  # the row's span: the long edge and a short one
+                        zb = V0[2] + (yc - V0[1]) * lower if yc < V1[1] else V1[2] + (yc - V1[1]) * upper
+                        iz0 = max(int(math.ceil((min(za, zb) - z0) * inv_h)), 0)
+                        iz1 = min(int(math.floor((max(za, zb) - z0) * inv_h)), nz - 1)
+                        x = P0[0] + cz * (z0 + iz0 * h - P0[2]) + cy * (yc - P0[1])
+                        step = cz * h
+                        uy = np.uint64(iy)  # unsigned: no wraparound check per access
+                        for iz in range(np.uint64(iz0), np.uint64(max(iz1 + 1, iz0))):
+                            old = grid[uy, iz]
+                            if old < top and x > old:
+                                if tag[uy, iz] != current:
+                                    before[uy, iz] = old       # the first raise of this pass
+                                    tag[uy, iz] = current
+                                grid[uy, iz] = x
+                                mine += (x - old) * cell
+                            x += step
+            cut_last[j] = 1 if mine > 0.0 else 0
+            pick_volume[j] += mine
+            removed += mine
+            last_tip_x[j] = tip_x[j]
+        for k in range(24):
+            last_head[k] = head[i, k]
+        has_prev[0] = 1
+        state[0, i] = torque * 1e-3                            # N mm -> N m
+        state[1, i] = power * 1e-6                             # N mm/s -> kW
+        state[2, i] = in_rock
+        state[3, i] = removed

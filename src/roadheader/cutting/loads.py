@@ -1,0 +1,398 @@
+"""What cutting costs: the depth, force and energy of every pick, and the head's torque and power.
+
+:func:`cutting_loads` runs a machine through a scenario (or through logged states with their times) against
+a rock, in time order: the kinematics kernel gives the head link at every state, the cutting kernel
+(:mod:`~roadheader.cutting.kernel`) the depth of cut and force of every pick and the rock it removes from the
+surface (:mod:`~roadheader.cutting.surface`).  :class:`LoadsRun` does the same chunk by chunk, in bounded
+memory, for runs of any length.
+
+Per state (``(n_states,)``): ``T3_cut`` (N m, the torque the head drive supplies against cutting, about the
+head axis), ``P_cut`` (kW, the power the rock absorbs, ``sum Fc |v|``; the head drive supplies
+``T3_cut omega3`` of it and the boom's actuators the rest, the feed), ``n_cutting`` (picks in rock),
+``dV`` (mm^3 removed in the step), ``V`` (m^3 removed so far).  Per (state, pick) (``(n_states, n_picks)``):
+``depth`` (mm), ``Fc``, ``Fn`` (N) and ``F`` (``(n_states, n_picks, 3)`` N, the rock's force on the tip,
+inertial frame).
+
+Per run (:class:`LoadsSummary`): the cutting energy ``E = sum P_cut dt`` (each state's power over the step
+that led to it, the step its rock was removed in), the volume removed, the specific energy ``E / V``
+(MJ/m^3), mean and peak torque and power over the *cutting states* (those with a pick in rock), the torque
+fluctuation coefficient ``std(T3_cut) / mean(T3_cut)`` over the cutting states, and per pick the mean depth
+and cutting force while it cuts, their peaks, the peak force magnitude, the volume it removed and the
+fraction of the states it cuts in (the lacing's load balance).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .. import checks
+from ..errors import InputError, RowError
+from ..kinematics.chain import HEAD
+from ..kinematics.forward import forward
+from ..model.machine import Machine, centre_machine
+from ..motion.scenario import Scenario
+from ..motion.simulation import actuator_states
+from . import kernel
+from .rock import Rock
+from .surface import DEFAULT_RESOLUTION, RockSurface
+
+#: States per chunk: bounds a chunk's pick arrays to about 30 MB per 100 picks.
+CHUNK_STATES = 4096
+
+
+class StateSource:
+    """The states to cut, in time order: a :class:`~roadheader.motion.scenario.Scenario` (its grid, made chunk
+    by chunk), or a mapping of state columns with ``t`` (s, finite, strictly increasing)."""
+
+    def __init__(self, states: Scenario | Mapping[str, object], name: str = "(states)"):
+        if isinstance(states, Scenario):
+            self.scenario, self.columns, self.name = states, None, states.source
+            self.n_states = states.n_states
+            return
+        if not isinstance(states, Mapping) or "t" not in states:
+            raise InputError("states must be a Scenario or a mapping of state columns with 't' (s): the rock is "
+                             "cut in the order of t", key="states")
+        t = checks.real_array(states["t"], "t", ndim=1, finite=True)
+        if t.size == 0:
+            raise InputError("t is empty; give the time of every state", key="t")
+        bad = np.flatnonzero(np.diff(t) <= 0)
+        if bad.size:
+            i = int(bad[0]) + 1
+            raise InputError(f"t must be strictly increasing (the rock is cut in that order): row {i + 1} has "
+                             f"t = {t[i]:.10g} s after {t[i - 1]:.10g} s", key="t")
+        self.scenario, self.name = None, name
+        self.columns = {k: v for k, v in states.items() if k != "t"}
+        self.t = t
+        self.n_states = t.size
+
+    def where(self, i: int) -> str:
+        """Where state ``i`` is, for an error message: its row in the states, or its time in the scenario."""
+        if self.scenario is None:
+            return f"{self.name}: row {i + 1}: "
+        return f"{self.name}: at t = {self.scenario.times(i, i + 1)[0]:.10g} s: "
+
+    def chunk(self, lo: int, hi: int) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        """Times ``(k,)`` and state columns of states ``lo .. hi - 1``."""
+        if self.scenario is not None:
+            t = self.scenario.times(lo, hi)
+            return t, actuator_states(self.scenario, t)
+        out = {}
+        for k, v in self.columns.items():
+            a = np.asarray(v)
+            out[k] = a[lo:hi] if a.ndim == 1 else a
+        return self.t[lo:hi], out
+
+
+@dataclass(frozen=True)
+class CutPicks:
+    """The head-frame pick data the cutting kernel needs (C-contiguous): tips, axes, normals ``(p, 3)``,
+    footprint ends ``(p, 2, 3)`` and the cutting coefficient ``coef`` ``(p,)`` N/mm^2 of the rock."""
+
+    r1: np.ndarray
+    axes: np.ndarray
+    normals: np.ndarray
+    foot: np.ndarray
+    coef: np.ndarray
+
+    @classmethod
+    def of(cls, machine: Machine, rock: Rock) -> CutPicks:
+        p = machine.all_picks
+        return cls(*(np.ascontiguousarray(a) for a in (p.r1, p.axes, p.normal, p.footprint)),
+                   np.ascontiguousarray(rock.cutting_coefficient(p.tip_angle)))
+
+    @property
+    def reach(self) -> float:
+        """The farthest any tip or footprint point is from O3, mm."""
+        return float(max(np.linalg.norm(self.r1, axis=-1).max(), np.linalg.norm(self.foot, axis=-1).max()))
+
+
+def head_range(machine: Machine, source: StateSource, chunk_states: int = 65536,
+               solver: str = "closed-form") -> tuple[tuple[float, float], tuple[float, float], float]:
+    """The z and y ranges (mm) the head centre O3 covers over the run, and its largest x."""
+    centre = centre_machine(machine)
+    lo_z = lo_y = np.inf
+    hi_z = hi_y = hi_x = -np.inf
+    for lo in range(0, source.n_states, chunk_states):
+        _, cols = source.chunk(lo, lo + chunk_states)
+        p = _forward(centre, cols, source, lo, solver, 1).picks.position[:, 0]
+        lo_z, hi_z = min(lo_z, p[:, 2].min()), max(hi_z, p[:, 2].max())
+        lo_y, hi_y = min(lo_y, p[:, 1].min()), max(hi_y, p[:, 1].max())
+        hi_x = max(hi_x, p[:, 0].max())
+    return (float(lo_z), float(hi_z)), (float(lo_y), float(hi_y)), float(hi_x)
+
+
+def _forward(machine, cols, source: StateSource, lo: int, solver: str, threads: int):
+    try:
+        return forward(machine, cols, solver=solver, threads=threads)
+    except RowError as exc:
+        raise exc.relocated(source.where(lo + exc.index), lo + exc.index) from None
+
+
+def pick_angles(head: np.ndarray, r1: np.ndarray) -> np.ndarray:
+    """Where each pick is in the head's turn, ``(n, p)`` rad in (-pi, pi]: the angle of ``R r1`` about the head
+    axis u, from the inertial x axis (the face normal) made normal to u, positive towards ``u x x`` (for a
+    transverse head, u along z: 0 points into the face, pi/2 up).  For a head axis along x the reference is y.
+
+    ``head`` ``(n, 24)`` the head link in the kinematics kernel's layout; ``r1`` ``(p, 3)`` mm, head frame.
+    """
+    R = head[:, 3:12].reshape(-1, 3, 3)
+    u = R[:, :, 2]
+    ref = np.zeros_like(u)
+    ref[:, 0] = 1.0
+    along = np.abs(u[:, 0]) > 0.99
+    ref[along] = (0.0, 1.0, 0.0)
+    ref -= np.einsum("nk,nk->n", ref, u)[:, None] * u
+    ref /= np.linalg.norm(ref, axis=1, keepdims=True)
+    e2 = np.cross(u, ref)
+    rel = np.einsum("nij,pj->npi", R, r1)
+    return np.arctan2(np.einsum("npi,ni->np", rel, e2), np.einsum("npi,ni->np", rel, ref))
+
+
+@dataclass
+class LoadsChunk:
+    """One chunk of a run: times ``t`` ``(k,)`` s, the actuator ``states`` by name ``(k,)``, the per-state and
+    per-pick loads (module docstring), the head link ``head`` ``(k, 24)`` (kinematics kernel layout) and the
+    kinematics ``result`` of the chunk (of the head centre O3 as its one pick)."""
+
+    t: np.ndarray
+    states: dict[str, np.ndarray]
+    depth: np.ndarray
+    Fc: np.ndarray
+    Fn: np.ndarray
+    F: np.ndarray
+    T3_cut: np.ndarray
+    P_cut: np.ndarray
+    n_cutting: np.ndarray
+    dV: np.ndarray
+    V: np.ndarray
+    head: np.ndarray
+    result: object
+
+
+@dataclass
+class LoadsSummary:
+    """What a run cost (module docstring).  Energies J, volumes m^3 (per pick mm^3), torques N m, powers kW,
+    forces N, depths mm, times s; per-pick arrays ``(n_picks,)`` in the machine's pick order."""
+
+    pick_names: tuple[str, ...]
+    n_states: int
+    duration: float
+    cutting_states: int
+    energy: float
+    volume: float
+    specific_energy: float
+    torque_mean: float
+    torque_peak: float
+    t_torque_peak: float
+    torque_fluctuation: float
+    power_mean: float
+    power_peak: float
+    t_power_peak: float
+    pick_cutting_fraction: np.ndarray
+    pick_depth_mean: np.ndarray
+    pick_depth_peak: np.ndarray
+    pick_Fc_mean: np.ndarray
+    pick_Fc_peak: np.ndarray
+    pick_F_peak: np.ndarray
+    pick_volume: np.ndarray
+    resolution: float
+    grid_shape: tuple[int, int]
+    warnings: tuple[str, ...] = ()
+
+    @property
+    def most_loaded(self) -> str:
+        """The pick with the highest peak force."""
+        return self.pick_names[int(np.argmax(self.pick_F_peak))]
+
+    def row(self) -> dict[str, float]:
+        """The per-run figures as one table row (loads_summary.csv)."""
+        return {"n_states": self.n_states, "duration_s": self.duration, "cutting_states": self.cutting_states,
+                "energy_MJ": self.energy / 1e6, "volume_m3": self.volume, "specific_energy_MJ_m3": self.specific_energy,
+                "torque_mean_Nm": self.torque_mean, "torque_peak_Nm": self.torque_peak,
+                "t_torque_peak_s": self.t_torque_peak, "torque_fluctuation": self.torque_fluctuation,
+                "power_mean_kW": self.power_mean, "power_peak_kW": self.power_peak, "t_power_peak_s": self.t_power_peak,
+                "most_loaded_pick": self.most_loaded, "most_loaded_F_peak_N": float(self.pick_F_peak.max()),
+                "resolution_mm": self.resolution, "grid_cells": self.grid_shape[0] * self.grid_shape[1]}
+
+    def pick_table(self) -> dict[str, object]:
+        """The per-pick figures (pick_summary.csv): the lacing's load balance."""
+        return {"pick": list(self.pick_names), "cutting_fraction": self.pick_cutting_fraction,
+                "depth_mean_mm": self.pick_depth_mean, "depth_peak_mm": self.pick_depth_peak,
+                "Fc_mean_N": self.pick_Fc_mean, "Fc_peak_N": self.pick_Fc_peak, "F_peak_N": self.pick_F_peak,
+                "volume_mm3": self.pick_volume}
+
+
+class _Totals:
+    """Running sums for :class:`LoadsSummary`, chunk by chunk."""
+
+    def __init__(self, p: int):
+        self.n = self.cutting = 0
+        self.energy = self.volume = self.torque_sum = self.torque_sq = self.power_sum = 0.0
+        self.torque_peak = self.power_peak = -np.inf
+        self.t_torque = self.t_power = np.nan
+        self.t_first = self.t_last = np.nan
+        self.count, self.depth_sum, self.fc_sum = np.zeros(p), np.zeros(p), np.zeros(p)
+        self.depth_peak, self.fc_peak, self.f_peak = np.zeros(p), np.zeros(p), np.zeros(p)
+
+    def add(self, c: LoadsChunk, dt: np.ndarray) -> None:
+        if self.n == 0:
+            self.t_first = float(c.t[0])
+        self.t_last = float(c.t[-1])
+        self.n += c.t.size
+        self.energy += float(np.dot(c.P_cut, dt)) * 1e3
+        self.volume += float(c.dV.sum()) * 1e-9
+        cutting = c.n_cutting > 0
+        self.cutting += int(cutting.sum())
+        T, P = c.T3_cut[cutting], c.P_cut[cutting]
+        self.torque_sum += float(T.sum())
+        self.torque_sq += float((T * T).sum())
+        self.power_sum += float(P.sum())
+        if T.size:
+            k = int(np.argmax(c.T3_cut))
+            if c.T3_cut[k] > self.torque_peak:
+                self.torque_peak, self.t_torque = float(c.T3_cut[k]), float(c.t[k])
+            k = int(np.argmax(c.P_cut))
+            if c.P_cut[k] > self.power_peak:
+                self.power_peak, self.t_power = float(c.P_cut[k]), float(c.t[k])
+        in_rock = c.depth > 0
+        self.count += in_rock.sum(axis=0)
+        self.depth_sum += c.depth.sum(axis=0)
+        self.fc_sum += c.Fc.sum(axis=0)
+        self.depth_peak = np.maximum(self.depth_peak, c.depth.max(axis=0))
+        self.fc_peak = np.maximum(self.fc_peak, c.Fc.max(axis=0))
+        self.f_peak = np.maximum(self.f_peak, np.linalg.norm(c.F, axis=-1).max(axis=0))
+
+    def summary(self, machine: Machine, pick_volume: np.ndarray, surface: RockSurface, source: StateSource,
+                rock: Rock) -> LoadsSummary:
+        warnings = []
+        k = self.cutting
+        mean_t = self.torque_sum / k if k else 0.0
+        var = max(self.torque_sq / k - mean_t**2, 0.0) if k else 0.0
+        if self.volume <= 0.0:
+            warnings.append(f"{source.name}: nothing was cut: the head never reached the rock face at x = "
+                            f"{rock.face_x:g} mm ({rock.source}); move the face or the machine")
+        with np.errstate(invalid="ignore", divide="ignore"):
+            per = np.where(self.count > 0, 1.0 / np.maximum(self.count, 1), 0.0)
+        return LoadsSummary(
+            pick_names=machine.pick_names, n_states=self.n, duration=self.t_last - self.t_first, cutting_states=k,
+            energy=self.energy, volume=self.volume,
+            specific_energy=self.energy / 1e6 / self.volume if self.volume > 0 else 0.0,
+            torque_mean=mean_t, torque_peak=max(self.torque_peak, 0.0), t_torque_peak=self.t_torque,
+            torque_fluctuation=np.sqrt(var) / mean_t if mean_t > 0 else 0.0,
+            power_mean=self.power_sum / k if k else 0.0, power_peak=max(self.power_peak, 0.0), t_power_peak=self.t_power,
+            pick_cutting_fraction=self.count / max(self.n, 1), pick_depth_mean=self.depth_sum * per,
+            pick_depth_peak=self.depth_peak, pick_Fc_mean=self.fc_sum * per, pick_Fc_peak=self.fc_peak,
+            pick_F_peak=self.f_peak, pick_volume=pick_volume.copy(), resolution=surface.h, grid_shape=surface.shape,
+            warnings=tuple(warnings))
+
+
+class LoadsRun:
+    """A cutting run, chunk by chunk (module docstring): iterate it for :class:`LoadsChunk`s; afterwards
+    ``summary`` (:class:`LoadsSummary`) and ``surface`` (the rock as the run left it) are set.
+
+    ``states``: a Scenario, or a mapping of state columns (names of :func:`~roadheader.forward`) with ``t``.
+    ``resolution``: the rock grid's cell size, mm.
+    """
+
+    def __init__(self, machine: Machine, states: Scenario | Mapping[str, object], rock: Rock, *,
+                 resolution: float = DEFAULT_RESOLUTION, chunk_states: int = CHUNK_STATES, threads: int = 1,
+                 solver: str = "closed-form", name: str = "(states)"):
+        if not isinstance(machine, Machine):
+            raise InputError(f"machine must be a Machine, got {type(machine).__name__}", key="machine")
+        if not isinstance(rock, Rock):
+            raise InputError(f"rock must be a Rock, got {type(rock).__name__}", key="rock")
+        self.machine, self.rock = machine, rock
+        self.source = StateSource(states, name)
+        self.chunk_states = checks.integer(chunk_states, "chunk_states", lo=1)
+        self.threads, self.solver = threads, solver
+        self.picks = CutPicks.of(machine, rock)
+        z, y, _ = head_range(machine, self.source, solver=solver)
+        reach = self.picks.reach
+        self.surface = RockSurface.covering((z[0] - reach, z[1] + reach), (y[0] - reach, y[1] + reach), resolution,
+                                            rock.face_x)
+        self.summary: LoadsSummary | None = None
+
+    @property
+    def n_states(self) -> int:
+        return self.source.n_states
+
+    def __iter__(self) -> Iterator[LoadsChunk]:
+        m, s, cp = self.machine, self.surface, self.picks
+        p = m.n_picks
+        last_head, last_tip_x = np.zeros(24), np.zeros(p)
+        pass_id = np.zeros(p, dtype=np.int64)
+        cut_last = np.zeros(p, dtype=np.int8)
+        has_prev = np.zeros(1, dtype=np.int8)
+        passes = np.zeros(1, dtype=np.int64)
+        pick_volume = np.zeros(p)
+        totals = _Totals(p)
+        t_last = None
+        V = 0.0
+        for lo in range(0, self.source.n_states, self.chunk_states):
+            t, cols = self.source.chunk(lo, lo + self.chunk_states)
+            # The head link is all the cutting kernel needs (it carries the picks itself).
+            res = _forward(centre_machine(m), cols, self.source, lo, self.solver, self.threads)
+            n = t.size
+            dt = np.diff(t, prepend=t[0] if t_last is None else t_last)
+            t_last = t[-1]
+            head = np.ascontiguousarray(res.links.pack()[:, HEAD])
+            depth, Fc, Fn = np.empty((n, p)), np.empty((n, p)), np.empty((n, p))
+            F = np.empty((n, p, 3))
+            state = np.empty((kernel.STATE_ROWS, n))
+            kernel.cut(head, dt, cp.r1, cp.axes, cp.foot, cp.normals, cp.coef, self.rock.normal_ratio, s.x, s.before,
+                       s.tag, s.z0, s.y0, s.h, s.face_x, last_head, last_tip_x, pass_id, cut_last, has_prev, passes,
+                       depth, Fc, Fn, F, state, pick_volume)
+            dV = state[3]
+            cumulative = V + np.cumsum(dV) * 1e-9
+            V = float(cumulative[-1])
+            chunk = LoadsChunk(t, cols, depth, Fc, Fn, F, state[0], state[1], state[2].astype(np.int64), dV,
+                               cumulative, head, res)
+            totals.add(chunk, dt)
+            yield chunk
+        self.summary = totals.summary(m, pick_volume, s, self.source, self.rock)
+
+
+@dataclass
+class CuttingLoads:
+    """A whole run's loads in memory (module docstring for the arrays and their units), its ``summary`` and the
+    rock ``surface`` it left."""
+
+    pick_names: tuple[str, ...]
+    t: np.ndarray
+    depth: np.ndarray
+    Fc: np.ndarray
+    Fn: np.ndarray
+    F: np.ndarray
+    T3_cut: np.ndarray
+    P_cut: np.ndarray
+    n_cutting: np.ndarray
+    dV: np.ndarray
+    V: np.ndarray
+    summary: LoadsSummary
+    surface: RockSurface
+    states: dict[str, np.ndarray] = field(default_factory=dict)
+
+
+#: Bytes per (state, pick) the in-memory result holds: depth, Fc, Fn, F.
+BYTES_PER_PICK_STATE = 6 * 8
+
+
+def cutting_loads(machine: Machine, states: Scenario | Mapping[str, object], rock: Rock, *,
+                  resolution: float = DEFAULT_RESOLUTION, threads: int = 1, solver: str = "closed-form") -> CuttingLoads:
+    """The loads of a whole run in memory (module docstring); :class:`LoadsRun` streams instead.
+
+    ``states``: a Scenario or a mapping of state columns with ``t`` (s, strictly increasing).  Bad input is an
+    :class:`~roadheader.errors.InputError` naming it; a state the machine cannot take raises its row error.
+    """
+    run = LoadsRun(machine, states, rock, resolution=resolution, threads=threads, solver=solver)
+    checks.allocation(run.n_states * machine.n_picks * BYTES_PER_PICK_STATE,
+                      f"the loads of {run.n_states} states x {machine.n_picks} picks in memory",
+                      "stream them with LoadsRun (as 'roadheader loads' does)")
+    parts = list(run)
+    cat = lambda k: np.concatenate([getattr(c, k) for c in parts])  # noqa: E731
+    states = {k: np.concatenate([np.broadcast_to(c.states[k], c.t.shape) for c in parts]) for k in parts[0].states}
+    return CuttingLoads(machine.pick_names, cat("t"), cat("depth"), cat("Fc"), cat("Fn"), cat("F"), cat("T3_cut"),
+                        cat("P_cut"), cat("n_cutting"), cat("dV"), cat("V"), run.summary, run.surface, states)

@@ -1,0 +1,175 @@
+"""Inverse dynamics of the cutting part: the forces, pressures and powers the slew, the lift cylinders, the sleeve
+and the head drive must supply for a motion, from the bodies' inertia, gravity and the rock's forces on the
+picks (MODEL.md "Bodies and forces").
+
+:func:`inverse_dynamics` gives, per state ``(n_states,)``:
+
+=============  =====  ==========================================================================================
+name           unit   meaning
+=============  =====  ==========================================================================================
+``tau1``       N m    slew torque about the turntable axis y (conjugate to theta1)
+``F_H``        N      slew rack force, ``tau1 / rho`` (conjugate to H = rho theta1)
+``F_Y``        N      all lift cylinders together along O4 -> O5; positive pushes the hinges apart
+``p_Y``        MPa    per cylinder: cap side ``F_Y / (n pi bore^2 / 4)`` when ``F_Y >= 0``, rod side
+                      ``F_Y / (n pi (bore^2 - rod^2) / 4)`` (negative) when ``F_Y < 0``; NaN without a bore
+                      (or, pulling, without a rod)
+``F_S``        N      on the sleeve along the boom's x (conjugate to l_S)
+``T3``         N m    head drive about the head axis (conjugate to theta3)
+``P_H`` ...    kW     ``P_H = F_H H_dot``, ``P_Y = F_Y l_Y_dot``, ``P_S = F_S l_S_dot``, ``P_3 = T3 omega3``
+``F_H_gravity`` etc.  the parts of ``F_H, F_Y, F_S, T3`` from gravity, inertia and cutting; they sum to it
+=============  =====  ==========================================================================================
+
+These are the generalized forces conjugate to the actuators (H or theta1, l_Y, l_S, theta3): the loop moves
+the boom and both cylinder parts with l_Y.  Pick forces (N, inertial frame) are the rock's forces on the tips,
+``(n_states, n_picks, 3)``, from :func:`~roadheader.cutting.loads.cutting_loads` or a file.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import checks
+from ..errors import InputError
+from ..kinematics.chain import HEAD
+from ..kinematics.forward import ForwardResult, States, forward
+from ..model.machine import Machine, centre_machine
+from . import kernel, reference
+
+#: Every output name, in output order (module table).
+FORCES = ("F_H", "F_Y", "F_S", "T3")
+OUTPUT_NAMES = ("tau1", "F_H", "F_Y", "p_Y", "F_S", "T3", "P_H", "P_Y", "P_S", "P_3") + tuple(
+    f"{f}_{part}" for f in FORCES for part in kernel.PARTS)
+UNITS = {"tau1": "N m", "F_H": "N", "F_Y": "N", "p_Y": "MPa", "F_S": "N", "T3": "N m", "P_H": "kW", "P_Y": "kW",
+         "P_S": "kW", "P_3": "kW", **{f"{f}_{part}": ("N m" if f == "T3" else "N") for f in FORCES
+                                      for part in kernel.PARTS}}
+BACKENDS = ("compiled", "numpy")
+
+
+@dataclass(frozen=True)
+class InverseDynamics:
+    """The actuator loads of n states (module table).  ``Q`` ``(n, 3, 4)``: the generalized forces, parts
+    (gravity, inertia, cutting) x actuators (theta1 N m, l_Y N, l_S N, theta3 N m); ``rates`` ``(n, 4)``:
+    omega1 rad/s, l_Y_dot mm/s, l_S_dot mm/s, omega3 rad/s.  ``res["F_Y"]`` etc. are ``(n,)``."""
+
+    Q: np.ndarray
+    rates: np.ndarray
+    pinion_radius: float
+    lift_cylinders: int
+    cylinder_bore: float | None
+    cylinder_rod: float | None
+
+    @property
+    def n_states(self) -> int:
+        return self.Q.shape[0]
+
+    def _total(self, k: int) -> np.ndarray:
+        return self.Q[:, :, k].sum(axis=1)
+
+    def pressure(self) -> np.ndarray:
+        """``p_Y`` (MPa per cylinder; module table)."""
+        F = self["F_Y"]
+        n, bore, rod = self.lift_cylinders, self.cylinder_bore, self.cylinder_rod
+        if bore is None:
+            return np.full(F.shape, np.nan)
+        cap = n * np.pi * bore**2 / 4
+        annulus = n * np.pi * (bore**2 - rod**2) / 4 if rod is not None else np.nan
+        return np.where(F >= 0, F / cap, F / annulus)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        rho = self.pinion_radius * 1e-3                                  # m
+        w1, lYd, lSd, w3 = self.rates.T
+        if name == "tau1":
+            return self._total(0)
+        if name in FORCES:
+            k = FORCES.index(name)
+            return self._total(k) / rho if k == 0 else self._total(k)
+        if name == "p_Y":
+            return self.pressure()
+        if name == "P_H":
+            return self._total(0) * w1 * 1e-3
+        if name in ("P_Y", "P_S"):
+            k = 1 if name == "P_Y" else 2
+            return self._total(k) * (lYd if k == 1 else lSd) * 1e-6      # N mm/s -> kW
+        if name == "P_3":
+            return self._total(3) * w3 * 1e-3
+        base, _, part = name.rpartition("_")
+        if base in FORCES and part in kernel.PARTS:
+            k = FORCES.index(base)
+            q = self.Q[:, kernel.PARTS.index(part), k]
+            return q / rho if k == 0 else q
+        raise KeyError(f"{name!r}; valid: {', '.join(OUTPUT_NAMES)}")
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """Every output by name, in :data:`OUTPUT_NAMES` order."""
+        return {k: self[k] for k in OUTPUT_NAMES}
+
+
+def dynamics_of(machine: Machine):
+    """The machine's mass properties, or an :class:`InputError` saying how to give them."""
+    if machine.dynamics is None:
+        raise InputError(f"machine {machine.name!r} ({machine.source}) has no mass properties: give [bodies.NAME] "
+                         "(mass kg, com mm, inertia kg m^2) and [dynamics] in its file (transverse-72 has "
+                         "illustrative ones)", key="dynamics")
+    return machine.dynamics
+
+
+def check_pick_forces(F, n_states: int, n_picks: int) -> np.ndarray:
+    """``F`` as a C-contiguous float64 ``(n_states, n_picks, 3)`` array of finite forces (N), or an error."""
+    F = checks.real_array(F, "pick_forces", ndim=3, finite=True)
+    if F.shape != (n_states, n_picks, 3):
+        raise InputError(f"pick_forces has shape {F.shape}; give ({n_states}, {n_picks}, 3): N on every pick "
+                         "(inertial frame) at every state", key="pick_forces")
+    return np.ascontiguousarray(F, dtype=np.float64)
+
+
+def inverse_dynamics(machine: Machine, states: Mapping[str, object] | States, pick_forces=None, *,
+                     solver: str = "closed-form", threads: int = 1, backend: str = "compiled") -> InverseDynamics:
+    """The actuator loads of ``states`` (module table).
+
+    ``states``: state columns as for :func:`~roadheader.forward` (H or theta1, l_Y, l_S, theta3, their rates
+    and accelerations).  ``pick_forces``: ``(n_states, n_picks, 3)`` N, the rock's force on every tip, inertial
+    frame (None: no cutting).  ``backend``: ``"compiled"`` (the kernel) or ``"numpy"`` (the Newton-Euler
+    reference).  The machine needs mass properties (:class:`~roadheader.model.bodies.Dynamics`); a state the
+    machine cannot take raises its row error.
+    """
+    if not isinstance(machine, Machine):
+        raise InputError(f"machine must be a Machine, got {type(machine).__name__}", key="machine")
+    checks.choice(backend, "backend", BACKENDS)
+    dynamics_of(machine)
+    res = forward(centre_machine(machine), states, solver=solver, threads=threads,
+                  backend="compiled" if backend == "compiled" else "numpy")
+    return from_kinematics(machine, res, pick_forces, backend=backend)
+
+
+def from_kinematics(machine: Machine, res: ForwardResult, pick_forces=None, *,
+                    backend: str = "compiled") -> InverseDynamics:
+    """:func:`inverse_dynamics` from the kinematics ``res`` of the states (any picks: only its links, loop
+    and states are used), so that a run that has them already does not compute them again."""
+    checks.choice(backend, "backend", BACKENDS)
+    dyn = dynamics_of(machine)
+    n = res.n_states
+    F = None if pick_forces is None else check_pick_forces(pick_forces, n, machine.n_picks)
+    links, lp = res.links, res.loop
+    if links is None:
+        raise InputError("the kinematics has no link motion (the 'paper' backend); use 'compiled' or 'numpy'",
+                         key="backend")
+    r1 = np.ascontiguousarray(machine.r1)
+    if backend == "compiled":
+        packed = links.pack()
+        wrench = np.zeros((n if F is not None else 1, 6))
+        if F is not None:
+            kernel.pick_wrench(np.ascontiguousarray(packed[:, HEAD]), r1, F, wrench)
+        Q = np.empty((n, 3, 4))
+        kernel.generalized_forces(packed, np.ascontiguousarray(lp.dtheta2), np.ascontiguousarray(lp.dtheta4),
+                                  *kernel.pack_bodies(dyn), np.asarray(dyn.gravity, dtype=float), wrench,
+                                  F is not None, Q)
+    else:
+        wrench = None if F is None else reference.pick_wrench(links, r1, F)
+        Q = reference.generalized_forces(links, lp.dtheta2, lp.dtheta4, dyn, wrench)
+    s = res.states
+    rates = np.stack(np.broadcast_arrays(s.omega1, s.l_Y_dot, s.l_S_dot, s.omega3), axis=1).astype(float)
+    return InverseDynamics(Q, rates, machine.geometry.pinion_radius, dyn.lift_cylinders, dyn.cylinder_bore,
+                           dyn.cylinder_rod)

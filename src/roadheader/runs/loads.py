@@ -1,0 +1,180 @@
+"""The loads job: a machine cutting a rock through a scenario or logged states, streamed to
+``pick_loads.csv|parquet``, ``head_loads.csv``, ``loads_summary.csv``, ``pick_summary.csv`` and the loads
+figures, and the summary it prints.
+
+The run streams chunk by chunk (:class:`~roadheader.cutting.loads.LoadsRun`): memory stays bounded whatever
+its length (the rock grid, a chunk of pick loads, and every k-th state for the figures).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..cutting.loads import LoadsChunk, LoadsRun, LoadsSummary, pick_angles
+from ..cutting.rock import Rock
+from ..cutting.surface import BYTES_PER_CELL, DEFAULT_RESOLUTION
+from ..errors import InputError
+from ..io.tables import CsvTable, TableWriter, write_table
+from ..kinematics.forward import STATE_NAMES
+from ..model.machine import Machine
+from ..motion.scenario import Scenario
+from .outputs import pick_column, repeat_per_pick, require_finite
+
+#: The figures draw at most this many states (every k-th); the tables keep every state.
+PLOT_MAX_STATES = 4_000
+#: The per-(state, pick) and per-state columns the job adds to the inputs.
+PICK_COLUMNS = ("pick", "depth", "Fc", "Fn", "Fx", "Fy", "Fz")
+HEAD_COLUMNS = ("T3_cut", "P_cut", "n_cutting", "dV", "V")
+
+Progress = Callable[[int], None]
+Consumer = Callable[[LoadsChunk], None]
+
+
+@dataclass
+class LoadsReport:
+    """What a loads run did: its ``summary``, the seconds spent in all (``elapsed``) and computing the
+    kinematics and the cutting (``computing``; the rest is writing), the rock grid's size in bytes and the
+    ``files`` written (names)."""
+
+    machine: Machine
+    rock: Rock
+    source: str
+    summary: LoadsSummary
+    elapsed: float
+    computing: float
+    grid_bytes: int
+    files: list[str] = field(default_factory=list)
+
+
+class _Sample:
+    """Every ``stride``-th state of the run, for the figures."""
+
+    def __init__(self, n_states: int, r1: np.ndarray):
+        self.stride = max(1, -(-n_states // PLOT_MAX_STATES))
+        self.r1, self.n_states = r1, n_states
+        self.parts: list[tuple] = []
+        self.seen = 0
+
+    def add(self, c: LoadsChunk) -> None:
+        k = np.arange((-self.seen) % self.stride, c.t.size, self.stride)
+        self.seen += c.t.size
+        if k.size:
+            self.parts.append((c.t[k], c.T3_cut[k], c.P_cut[k], c.n_cutting[k], c.V[k], pick_angles(c.head[k], self.r1),
+                               c.depth[k], c.Fc[k]))
+
+    def sample(self):
+        from ..viz.loads import LoadsSample
+
+        cat = [np.concatenate(a) for a in zip(*self.parts)]
+        return LoadsSample(*cat, decimated=self.stride > 1)
+
+
+def table_inputs(table: CsvTable, fmt: str) -> Callable[[int, int], dict[str, object]]:
+    """The input columns of a states file for rows ``lo .. hi - 1``: every cell verbatim in CSV, the numeric
+    columns as numbers in Parquet (as ``fk`` writes them)."""
+    columns = {}
+    for name in table.header:
+        numbers = table.as_numbers(name) if fmt == "parquet" else None
+        columns[name] = numbers if numbers is not None else np.array(table.column(name), dtype=object)
+
+    def rows(lo: int, hi: int) -> dict[str, object]:
+        return {k: (v[lo:hi] if v.dtype != object else list(v[lo:hi])) for k, v in columns.items()}
+
+    return rows
+
+
+def table_states(table: CsvTable) -> dict[str, np.ndarray]:
+    """The state columns of a states file, with its ``t`` (s): the rock is cut in the order of t."""
+    if "t" not in table.numeric:
+        raise InputError(f"{table.path}: no column 't' (s): a states file for loads carries the time of every "
+                         "state, strictly increasing (the rock is cut in that order)", key="t")
+    return {k: v for k, v in table.numeric.items() if k in STATE_NAMES or k == "t"}
+
+
+def write_loads(directory: Path, machine: Machine, states: Scenario | Mapping[str, object], rock: Rock, fmt: str,
+                *, resolution: float = DEFAULT_RESOLUTION, inputs: Callable[[int, int], dict] | None = None,
+                name: str = "(states)", figures: bool = True, threads: int = 1, solver: str = "closed-form",
+                progress: Progress | None = None, consumer: Consumer | None = None) -> LoadsReport:
+    """Stream a cutting run into ``directory`` (a staged directory): the tables and figures of the module
+    docstring.  ``inputs(lo, hi)`` gives the input columns written before the loads (default: ``t`` and the
+    actuator states); ``consumer`` is shown every chunk (the dynamics job rides along); ``progress(n)`` is
+    told of every ``n`` states done."""
+    try:
+        run = LoadsRun(machine, states, rock, resolution=resolution, threads=threads, solver=solver, name=name)
+    except InputError as exc:
+        if isinstance(states, Scenario):
+            raise
+        raise exc.located(f"{name}: ") from None
+    p = machine.n_picks
+    sample = _Sample(run.n_states, machine.all_picks.r1)
+    pick_file, head_file = f"pick_loads.{fmt}", "head_loads.csv"
+    lo = 0
+    start = time.perf_counter()
+    computing = 0.0
+    chunks = iter(run)
+    with TableWriter(directory / pick_file, fmt, shown=pick_file) as picks_out, \
+            TableWriter(directory / head_file, "csv", shown=head_file) as head_out:
+        while True:
+            tick = time.perf_counter()
+            chunk = next(chunks, None)
+            computing += time.perf_counter() - tick
+            if chunk is None:
+                break
+            n = chunk.t.size
+            given = inputs(lo, lo + n) if inputs is not None else {
+                "t": chunk.t, **{k: np.broadcast_to(v, chunk.t.shape) for k, v in chunk.states.items()}}
+            head = {**given, "T3_cut": chunk.T3_cut, "P_cut": chunk.P_cut, "n_cutting": chunk.n_cutting,
+                    "dV": chunk.dV, "V": chunk.V}
+            where = lambda i, base=lo: run.source.where(base + i)  # noqa: E731
+            require_finite(head, 1, where)
+            loads = {"pick": pick_column(machine.pick_names, n), "depth": chunk.depth.ravel(), "Fc": chunk.Fc.ravel(),
+                     "Fn": chunk.Fn.ravel(), **{f"F{c}": chunk.F[:, :, k].ravel() for k, c in enumerate("xyz")}}
+            require_finite(loads, p, where)
+            picks_out.write({**repeat_per_pick({k: v if isinstance(v, list) else np.asarray(v)
+                                                for k, v in given.items()}, n, p), **loads})
+            head_out.write(head)
+            sample.add(chunk)
+            if consumer is not None:
+                consumer(chunk)
+            if progress is not None:
+                progress(n)
+            lo += n
+    elapsed = time.perf_counter() - start
+    summary = run.summary
+    write_table(directory / "loads_summary.csv", "csv", {k: [v] for k, v in summary.row().items()})
+    write_table(directory / "pick_summary.csv", "csv", summary.pick_table())
+    files = [pick_file, head_file, "loads_summary.csv", "pick_summary.csv"]
+    if figures:
+        from ..viz.loads import save_loads_figures
+
+        files += [f.name for f in save_loads_figures(sample.sample(), summary, run.surface, directory)]
+    grid = run.surface.shape[0] * run.surface.shape[1] * BYTES_PER_CELL
+    return LoadsReport(machine, rock, run.source.name, summary, elapsed, computing, grid, files)
+
+
+def loads_lines(report: LoadsReport) -> list[str]:
+    """The summary ``loads`` prints."""
+    s, r = report.summary, report.rock
+    n, p = s.n_states, len(s.pick_names)
+    rate = n * p / report.computing / 1e6 if report.computing > 0 else float("inf")
+    j = s.pick_names.index(s.most_loaded)
+    face = f"face x = {r.face_x:g} mm"
+    lines = [
+        f"rock {r.name} ({r.source}): ucs {r.ucs:g} MPa, bts {r.bts:g} MPa, model {r.model}, {face}",
+        f"  {n} states x {p} picks: cut in {report.computing:.2f} s ({rate:.2f} M pick-states/s, kinematics "
+        f"included), written in {report.elapsed - report.computing:.2f} s",
+        f"  rock grid {s.grid_shape[0]} x {s.grid_shape[1]} cells of {s.resolution:g} mm "
+        f"({report.grid_bytes / 1e6:.1f} MB)",
+        f"  removed {s.volume:.4f} m^3 with {s.energy / 1e6:.4f} MJ: specific energy {s.specific_energy:.3f} MJ/m^3",
+        f"  torque T3_cut over {s.cutting_states} cutting states: mean {s.torque_mean:.1f} N m, peak "
+        f"{s.torque_peak:.1f} N m (t = {s.t_torque_peak:g} s), fluctuation {s.torque_fluctuation:.3f} (std/mean)",
+        f"  power P_cut: mean {s.power_mean:.2f} kW, peak {s.power_peak:.2f} kW (t = {s.t_power_peak:g} s)",
+        f"  most loaded pick {s.most_loaded}: peak |F| {s.pick_F_peak[j]:.0f} N, mean Fc while cutting "
+        f"{s.pick_Fc_mean[j]:.0f} N, peak depth {s.pick_depth_peak[j]:.2f} mm",
+    ]
+    return lines
