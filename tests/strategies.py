@@ -63,3 +63,23 @@ def states(draw, machine: Machine, x_max: float = 0.95) -> dict[str, float]:
         "l_S": draw(_f(0, 1000)), "l_S_dot": draw(nonzero(30)), "l_S_ddot": draw(nonzero(10)),
         "theta3": draw(_f(-np.pi, np.pi)), "omega3": draw(nonzero(3)), "alpha3": draw(nonzero(1)),
     }
+
+
+@st.composite
+def mass_properties(draw, gravity=True):
+    """Random mass properties of the six bodies: each a uniform box of random size, mass and orientation in its
+    body frame, off its origin; gravity of random direction (or none)."""
+    from scipy.spatial.transform import Rotation
+
+    from roadheader.model import BODY_NAMES, Dynamics, RigidBody
+
+    bodies = {}
+    for name in BODY_NAMES:
+        m = draw(_f(10.0, 5000.0))
+        a, b, c = (draw(_f(0.05, 3.0)) for _ in range(3))
+        D = np.diag([b * b + c * c, a * a + c * c, a * a + b * b]) * m / 12
+        R = Rotation.from_rotvec(draw(vec(-3.0, 3.0))).as_matrix()
+        I = R @ D @ R.T
+        bodies[name] = RigidBody(m, draw(vec(-1500, 1500)), [I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]])
+    g = draw(vec(-10.0, 10.0)) if gravity else np.zeros(3)
+    return Dynamics.of(bodies, gravity=g)

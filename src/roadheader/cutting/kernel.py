@@ -41,8 +41,9 @@ import numpy as np
 
 from ..compiled import cross, inline, jit, rot
 
-#: Per-state outputs: T3 (N m), P (kW), picks in rock, volume removed (mm^3).
-STATE_ROWS = 4
+#: Per-state outputs: T3 (N m), P (kW), picks in rock, volume removed (mm^3), and the rock's forces on the picks
+#: as one wrench at O3: the force (N) and its moment about O3 (N m), inertial.
+STATE_ROWS = 10
 #: The depth of cut's root finding: its tolerance (mm; on the depth and on the residual) and most evaluations.
 DEPTH_TOLERANCE = 1e-4
 MAX_ITERATIONS = 40
@@ -54,6 +55,22 @@ def _cell(z, y, z0, y0, inv_h, nz, ny):
     fz, fy = (z - z0) * inv_h, (y - y0) * inv_h
     iz, iy = int(math.floor(fz)), int(math.floor(fy))
     return 0 <= iz < nz - 1 and 0 <= iy < ny - 1, iy, iz, fy - iy, fz - iz
+
+
+#: Added before truncating to an int, so that truncation floors (exact for |v| < 2^30 cells).
+_OFFSET = float(1 << 30)
+
+
+@inline
+def _floor(v):
+    """floor(v) as an int, without a call (v in cells, |v| < 2^30)."""
+    return int(v + _OFFSET) - (1 << 30)
+
+
+@inline
+def _ceil(v):
+    """ceil(v) as an int, without a call (v in cells, |v| < 2^30)."""
+    return (1 << 30) - int(_OFFSET - v)
 
 
 @inline
@@ -110,7 +127,7 @@ def cut(head, dt, r1, axes, foot, normals, coef, normal_ratio, grid, before, tag
     chunk: ``last_head`` ``(24,)`` the head link at the state before, ``last_tip_x`` ``(p,)`` the tips' x then,
     ``pass_id`` (each pick's current pass) and ``cut_last`` ``(p,)``, ``has_prev`` ``(1,)``, ``passes`` ``(1,)``
     the passes so far.
-    Outputs: ``depth``, ``Fc``, ``Fn`` ``(n, p)``, ``F`` ``(n, p, 3)``, ``state`` ``(4, n)``,
+    Outputs: ``depth``, ``Fc``, ``Fn`` ``(n, p)``, ``F`` ``(n, p, 3)``, ``state`` ``(STATE_ROWS, n)``,
     ``pick_volume`` ``(p,)`` mm^3 (added to).
     """
     n, p = head.shape[0], r1.shape[0]
@@ -135,9 +152,9 @@ def cut(head, dt, r1, axes, foot, normals, coef, normal_ratio, grid, before, tag
         v = (head[i, 18], head[i, 19], head[i, 20])
         u0, u1, u2 = R[2], R[5], R[8]                          # the head axis, inertial
         cuts = has_prev[0] == 1 and dt[i] > 0
-        torque = 0.0
-        power = 0.0
+        torque = power = 0.0
         in_rock = 0
+        sf0 = sf1 = sf2 = sm0 = sm1 = sm2 = 0.0
         # --- pass 1: depth of cut and force of every pick, against the rock as it was before its pass
         for j in range(p):
             r0, r1_, r2_ = rot(R, r1[j, 0], r1[j, 1], r1[j, 2])
@@ -212,6 +229,7 @@ def cut(head, dt, r1, axes, foot, normals, coef, normal_ratio, grid, before, tag
                 fx, fy, fz = -fc * ex - fn * m0, -fc * ey - fn * m1, -fc * ez - fn * m2
                 k0, k1, k2 = cross(r0, r1_, r2_, fx, fy, fz)
                 torque -= u0 * k0 + u1 * k1 + u2 * k2
+                sf0, sf1, sf2, sm0, sm1, sm2 = sf0 + fx, sf1 + fy, sf2 + fz, sm0 + k0, sm1 + k1, sm2 + k2
                 power += fc * speed
                 in_rock += 1
             depth[i, j], Fc[i, j], Fn[i, j] = d, fc, fn
@@ -262,25 +280,26 @@ def cut(head, dt, r1, axes, foot, normals, coef, normal_ratio, grid, before, tag
                     top = max(P0[0], P1[0], P2[0])
                     V0, V1, V2 = _by_height(P0, P1, P2)
                     long, lower, upper = _slope(V0, V2), _slope(V0, V1), _slope(V1, V2)
-                    iy0 = max(int(math.ceil((V0[1] - y0) * inv_h)), 0)
-                    iy1 = min(int(math.floor((V2[1] - y0) * inv_h)), ny - 1)
+                    iy0 = max(_ceil((V0[1] - y0) * inv_h), 0)
+                    iy1 = min(_floor((V2[1] - y0) * inv_h), ny - 1)
                     for iy in range(iy0, iy1 + 1):
                         yc = y0 + iy * h
                         za = V0[2] + (yc - V0[1]) * long  # the row's span: the long edge and a short one
                         zb = V0[2] + (yc - V0[1]) * lower if yc < V1[1] else V1[2] + (yc - V1[1]) * upper
-                        iz0 = max(int(math.ceil((min(za, zb) - z0) * inv_h)), 0)
-                        iz1 = min(int(math.floor((max(za, zb) - z0) * inv_h)), nz - 1)
+                        iz0 = max(_ceil((min(za, zb) - z0) * inv_h), 0)
+                        iz1 = min(_floor((max(za, zb) - z0) * inv_h), nz - 1)
                         x = P0[0] + cz * (z0 + iz0 * h - P0[2]) + cy * (yc - P0[1])
                         step = cz * h
                         uy = np.uint64(iy)  # unsigned: no wraparound check per access
                         for iz in range(np.uint64(iz0), np.uint64(max(iz1 + 1, iz0))):
                             old = grid[uy, iz]
-                            if old < top and x > old:
+                            xs = np.float32(x)                 # as stored: the volume is the grid's own
+                            if old < top and xs > old:
                                 if tag[uy, iz] != current:
                                     before[uy, iz] = old       # the first raise of this pass
                                     tag[uy, iz] = current
-                                grid[uy, iz] = x
-                                mine += (x - old) * cell
+                                grid[uy, iz] = xs
+                                mine += (np.float64(xs) - np.float64(old)) * cell
                             x += step
             cut_last[j] = 1 if mine > 0.0 else 0
             pick_volume[j] += mine
@@ -293,3 +312,5 @@ def cut(head, dt, r1, axes, foot, normals, coef, normal_ratio, grid, before, tag
         state[1, i] = power * 1e-6                             # N mm/s -> kW
         state[2, i] = in_rock
         state[3, i] = removed
+        state[4, i], state[5, i], state[6, i] = sf0, sf1, sf2
+        state[7, i], state[8, i], state[9, i] = sm0 * 1e-3, sm1 * 1e-3, sm2 * 1e-3   # N mm -> N m

@@ -154,8 +154,9 @@ def pick_angles(head: np.ndarray, r1: np.ndarray) -> np.ndarray:
 @dataclass
 class LoadsChunk:
     """One chunk of a run: times ``t`` ``(k,)`` s, the actuator ``states`` by name ``(k,)``, the per-state and
-    per-pick loads (module docstring), the head link ``head`` ``(k, 24)`` (kinematics kernel layout) and the
-    kinematics ``result`` of the chunk (of the head centre O3 as its one pick)."""
+    per-pick loads (module docstring), the pick forces as one ``wrench`` ``(k, 6)`` at O3 (force N, moment about
+    O3 N m, inertial), the head link ``head`` ``(k, 24)`` (kinematics kernel layout) and the kinematics
+    ``result`` of the chunk (of the head centre O3 as its one pick)."""
 
     t: np.ndarray
     states: dict[str, np.ndarray]
@@ -168,6 +169,7 @@ class LoadsChunk:
     n_cutting: np.ndarray
     dV: np.ndarray
     V: np.ndarray
+    wrench: np.ndarray
     head: np.ndarray
     result: object
 
@@ -349,7 +351,7 @@ class LoadsRun:
             cumulative = V + np.cumsum(dV) * 1e-9
             V = float(cumulative[-1])
             chunk = LoadsChunk(t, cols, depth, Fc, Fn, F, state[0], state[1], state[2].astype(np.int64), dV,
-                               cumulative, head, res)
+                               cumulative, np.ascontiguousarray(state[4:10].T), head, res)
             totals.add(chunk, dt)
             yield chunk
         self.summary = totals.summary(m, pick_volume, s, self.source, self.rock)
@@ -357,8 +359,9 @@ class LoadsRun:
 
 @dataclass
 class CuttingLoads:
-    """A whole run's loads in memory (module docstring for the arrays and their units), its ``summary`` and the
-    rock ``surface`` it left."""
+    """A whole run's loads in memory (module docstring for the arrays and their units; ``wrench`` ``(n, 6)``: the
+    pick forces as one force, N, and its moment about O3, N m, inertial), its ``summary`` and the rock
+    ``surface`` it left."""
 
     pick_names: tuple[str, ...]
     t: np.ndarray
@@ -371,6 +374,7 @@ class CuttingLoads:
     n_cutting: np.ndarray
     dV: np.ndarray
     V: np.ndarray
+    wrench: np.ndarray
     summary: LoadsSummary
     surface: RockSurface
     states: dict[str, np.ndarray] = field(default_factory=dict)
@@ -395,4 +399,5 @@ def cutting_loads(machine: Machine, states: Scenario | Mapping[str, object], roc
     cat = lambda k: np.concatenate([getattr(c, k) for c in parts])  # noqa: E731
     states = {k: np.concatenate([np.broadcast_to(c.states[k], c.t.shape) for c in parts]) for k in parts[0].states}
     return CuttingLoads(machine.pick_names, cat("t"), cat("depth"), cat("Fc"), cat("Fn"), cat("F"), cat("T3_cut"),
-                        cat("P_cut"), cat("n_cutting"), cat("dV"), cat("V"), run.summary, run.surface, states)
+                        cat("P_cut"), cat("n_cutting"), cat("dV"), cat("V"), cat("wrench"), run.summary, run.surface,
+                        states)

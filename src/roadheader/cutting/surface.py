@@ -80,8 +80,8 @@ class RockSurface:
         return self.y0 + self.h * np.arange(self.x.shape[0])
 
     def depth(self) -> np.ndarray:
-        """How deep the rock has been cut below the face, ``(ny, nz)`` mm (0 where uncut)."""
-        return self.x - self.face_x
+        """How deep the rock has been cut below the face, ``(ny, nz)`` mm (0 where uncut), float64."""
+        return self.x.astype(np.float64) - np.float64(np.float32(self.face_x))
 
     def removed_volume(self) -> float:
         """Rock removed so far, m^3."""

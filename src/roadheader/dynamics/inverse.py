@@ -144,30 +144,40 @@ def inverse_dynamics(machine: Machine, states: Mapping[str, object] | States, pi
     return from_kinematics(machine, res, pick_forces, backend=backend)
 
 
-def from_kinematics(machine: Machine, res: ForwardResult, pick_forces=None, *,
+def from_kinematics(machine: Machine, res: ForwardResult, pick_forces=None, *, wrench: np.ndarray | None = None,
                     backend: str = "compiled") -> InverseDynamics:
     """:func:`inverse_dynamics` from the kinematics ``res`` of the states (any picks: only its links, loop
-    and states are used), so that a run that has them already does not compute them again."""
+    and states are used), so that a run that has them already does not compute them again.  ``wrench``
+    ``(n, 6)``: the pick forces already reduced to one force (N) and its moment about O3 (N m), inertial (the
+    cutting kernel gives it), instead of ``pick_forces``."""
     checks.choice(backend, "backend", BACKENDS)
     dyn = dynamics_of(machine)
     n = res.n_states
+    if wrench is not None and pick_forces is not None:
+        raise InputError("give pick_forces or their wrench, not both", key="wrench")
     F = None if pick_forces is None else check_pick_forces(pick_forces, n, machine.n_picks)
     links, lp = res.links, res.loop
     if links is None:
         raise InputError("the kinematics has no link motion (the 'paper' backend); use 'compiled' or 'numpy'",
                          key="backend")
     r1 = np.ascontiguousarray(machine.r1)
+    cutting = F is not None or wrench is not None
+    if wrench is not None:
+        wrench = checks.real_array(wrench, "wrench", ndim=2, finite=True)
+        if wrench.shape != (n, 6):
+            raise InputError(f"wrench has shape {wrench.shape}; give ({n}, 6)", key="wrench")
     if backend == "compiled":
         packed = links.pack()
-        wrench = np.zeros((n if F is not None else 1, 6))
         if F is not None:
+            wrench = np.empty((n, 6))
             kernel.pick_wrench(np.ascontiguousarray(packed[:, HEAD]), r1, F, wrench)
         Q = np.empty((n, 3, 4))
         kernel.generalized_forces(packed, np.ascontiguousarray(lp.dtheta2), np.ascontiguousarray(lp.dtheta4),
-                                  *kernel.pack_bodies(dyn), np.asarray(dyn.gravity, dtype=float), wrench,
-                                  F is not None, Q)
+                                  *kernel.pack_bodies(dyn), np.asarray(dyn.gravity, dtype=float),
+                                  np.ascontiguousarray(wrench) if cutting else np.zeros((1, 6)), cutting, Q)
     else:
-        wrench = None if F is None else reference.pick_wrench(links, r1, F)
+        if F is not None:
+            wrench = reference.pick_wrench(links, r1, F)
         Q = reference.generalized_forces(links, lp.dtheta2, lp.dtheta4, dyn, wrench)
     s = res.states
     rates = np.stack(np.broadcast_arrays(s.omega1, s.l_Y_dot, s.l_S_dot, s.omega3), axis=1).astype(float)

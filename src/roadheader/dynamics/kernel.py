@@ -30,6 +30,7 @@ Units inside: m, kg, s, N (the packed links are in mm and are scaled on the way 
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 from ..compiled import cross, inline, jit, rot, rot_t
@@ -54,17 +55,9 @@ def pack_bodies(dynamics: Dynamics) -> tuple[np.ndarray, np.ndarray, np.ndarray]
 
 
 @inline
-def _mv(I, b, x0, x1, x2):
-    """I[b] (3, 3) times x."""
-    return (I[b, 0, 0] * x0 + I[b, 0, 1] * x1 + I[b, 0, 2] * x2, I[b, 1, 0] * x0 + I[b, 1, 1] * x1 + I[b, 1, 2] * x2,
-            I[b, 2, 0] * x0 + I[b, 2, 1] * x1 + I[b, 2, 2] * x2)
-
-
-@inline
-def _moment(c, P, F, M):
-    """(c - P) x F + M."""
-    k0, k1, k2 = cross(c[0] - P[0], c[1] - P[1], c[2] - P[2], F[0], F[1], F[2])
-    return k0 + M[0], k1 + M[1], k2 + M[2]
+def _mv(I, x0, x1, x2):
+    """I (9-tuple, row-major) times x."""
+    return (I[0] * x0 + I[1] * x1 + I[2] * x2, I[3] * x0 + I[4] * x1 + I[5] * x2, I[6] * x0 + I[7] * x1 + I[8] * x2)
 
 
 @inline
@@ -77,6 +70,41 @@ def _dot(a, b):
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
+@inline
+def _about(N, P, F):
+    """A moment N about the origin, moved to P: N - P x F."""
+    k0, k1, k2 = cross(P[0], P[1], P[2], F[0], F[1], F[2])
+    return N[0] - k0, N[1] - k1, N[2] - k2
+
+
+@inline
+def _inertia_moment(R, w, al, I):
+    """I alpha + omega x (I omega), inertial axes: computed in body axes (``I`` a 9-tuple, kg m^2 about the
+    centre of mass) and turned back by ``R``."""
+    wb = rot_t(R, w[0], w[1], w[2])
+    ab = rot_t(R, al[0], al[1], al[2])
+    Iw = _mv(I, wb[0], wb[1], wb[2])
+    Ia = _mv(I, ab[0], ab[1], ab[2])
+    h0, h1, h2 = cross(wb[0], wb[1], wb[2], Iw[0], Iw[1], Iw[2])
+    return rot(R, Ia[0] + h0, Ia[1] + h1, Ia[2] + h2)
+
+
+@inline
+def _forces(o, R, w, al, a, m, com, g):
+    """One body's needed forces and their moments about the inertial origin, for gravity (``Fg``, ``Ng``) and
+    for inertia (``Fi``, ``Ni``, without the rotational term, which :func:`_inertia_moment` adds per group of
+    bodies that turn together).  ``o`` m, ``R``, ``w``, ``al``, ``a`` m/s^2: the body's motion; ``m`` kg,
+    ``com`` m (body frame); ``g`` m/s^2."""
+    rc = rot(R, com[0], com[1], com[2])
+    c = (o[0] + rc[0], o[1] + rc[1], o[2] + rc[2])
+    e0, e1, e2 = cross(al[0], al[1], al[2], rc[0], rc[1], rc[2])
+    k0, k1, k2 = cross(w[0], w[1], w[2], rc[0], rc[1], rc[2])
+    d0, d1, d2 = cross(w[0], w[1], w[2], k0, k1, k2)
+    Fg = (-m * g[0], -m * g[1], -m * g[2])
+    Fi = (m * (a[0] + e0 + d0), m * (a[1] + e1 + d1), m * (a[2] + e2 + d2))
+    return Fg, cross(c[0], c[1], c[2], Fg[0], Fg[1], Fg[2]), Fi, cross(c[0], c[1], c[2], Fi[0], Fi[1], Fi[2])
+
+
 @jit(nogil=True)
 def generalized_forces(links, dtheta2, dtheta4, mass, com, inertia, gravity, wrench, has_wrench, Q):
     """The generalized forces of every state (module docstring) into ``Q`` ``(n, 3, 4)``.
@@ -85,101 +113,126 @@ def generalized_forces(links, dtheta2, dtheta4, mass, com, inertia, gravity, wre
     ``dtheta2``, ``dtheta4`` ``(n,)`` rad/mm, the loop's velocity ratios; ``mass``, ``com``, ``inertia`` from
     :func:`pack_bodies`; ``gravity`` ``(3,)`` m/s^2; ``wrench`` ``(n, 6)``: ``Fr`` N and ``M3`` N m about O3
     (inertial), read only when ``has_wrench``.
+
+    Each body's wrench is summed about the inertial origin, per group of bodies a joint carries, and moved to
+    the joint's point once per state (``N - P x F``; O1 is the origin itself).  Bodies that turn together
+    (boom and sleeve; barrel and rod) have their inertia tensors added (same axes) and one rotational term.
     """
     n = links.shape[0]
+    g = (gravity[0], gravity[1], gravity[2])
+    m = (mass[0], mass[1], mass[2], mass[3], mass[4], mass[5])
+    c = [(com[b, 0], com[b, 1], com[b, 2]) for b in range(6)]
+    C = (c[0], c[1], c[2], c[3], c[4], c[5])
+    I = [(inertia[b, 0, 0], inertia[b, 0, 1], inertia[b, 0, 2], inertia[b, 1, 0], inertia[b, 1, 1], inertia[b, 1, 2],
+          inertia[b, 2, 0], inertia[b, 2, 1], inertia[b, 2, 2]) for b in range(6)]
+    I_t, I_h = I[TURNTABLE], I[HEAD]
+    I_bs = (I[BOOM][0] + I[SLEEVE][0], I[BOOM][1] + I[SLEEVE][1], I[BOOM][2] + I[SLEEVE][2],
+            I[BOOM][3] + I[SLEEVE][3], I[BOOM][4] + I[SLEEVE][4], I[BOOM][5] + I[SLEEVE][5],
+            I[BOOM][6] + I[SLEEVE][6], I[BOOM][7] + I[SLEEVE][7], I[BOOM][8] + I[SLEEVE][8])
+    I_c = (I[BARREL][0] + I[ROD][0], I[BARREL][1] + I[ROD][1], I[BARREL][2] + I[ROD][2], I[BARREL][3] + I[ROD][3],
+           I[BARREL][4] + I[ROD][4], I[BARREL][5] + I[ROD][5], I[BARREL][6] + I[ROD][6], I[BARREL][7] + I[ROD][7],
+           I[BARREL][8] + I[ROD][8])
     zero = (0.0, 0.0, 0.0)
     for i in range(n):
-        O1 = (links[i, 0, 0] * MM, links[i, 0, 1] * MM, links[i, 0, 2] * MM)
+        # per part: (force, moment about the origin) of the boom side (boom, sleeve, head), the sleeve's
+        # (sleeve, head), the head, the cylinder (barrel, rod), the rod, and all
+        gB = gS = gH = gC = gR = gA = (zero, zero)
+        iB = iS = iH = iC = iR = iA = (zero, zero)
+        for b in range(6):
+            u = np.uint64(b)
+            o = (links[i, u, 0] * MM, links[i, u, 1] * MM, links[i, u, 2] * MM)
+            R = (links[i, u, 3], links[i, u, 4], links[i, u, 5], links[i, u, 6], links[i, u, 7], links[i, u, 8],
+                 links[i, u, 9], links[i, u, 10], links[i, u, 11])
+            w = (links[i, u, 12], links[i, u, 13], links[i, u, 14])
+            al = (links[i, u, 15], links[i, u, 16], links[i, u, 17])
+            a = (links[i, u, 21] * MM, links[i, u, 22] * MM, links[i, u, 23] * MM)
+            Fg, Ng, Fi, Ni = _forces(o, R, w, al, a, m[b], C[b], g)
+            if b == TURNTABLE or b == BOOM or b == HEAD or b == BARREL:  # the rotational term, once per group
+                M = _inertia_moment(R, w, al, I_t if b == TURNTABLE else I_bs if b == BOOM else I_h if b == HEAD
+                                    else I_c)
+                Ni = _add(Ni, M)
+            gA, iA = (_add(gA[0], Fg), _add(gA[1], Ng)), (_add(iA[0], Fi), _add(iA[1], Ni))
+            if b == BOOM or b == SLEEVE or b == HEAD:
+                gB, iB = (_add(gB[0], Fg), _add(gB[1], Ng)), (_add(iB[0], Fi), _add(iB[1], Ni))
+            if b == SLEEVE or b == HEAD:
+                gS, iS = (_add(gS[0], Fg), _add(gS[1], Ng)), (_add(iS[0], Fi), _add(iS[1], Ni))
+            if b == HEAD:
+                gH, iH = (Fg, Ng), (Fi, Ni)
+            if b == BARREL or b == ROD:
+                gC, iC = (_add(gC[0], Fg), _add(gC[1], Ng)), (_add(iC[0], Fi), _add(iC[1], Ni))
+            if b == ROD:
+                gR, iR = (Fg, Ng), (Fi, Ni)
         O2 = (links[i, 1, 0] * MM, links[i, 1, 1] * MM, links[i, 1, 2] * MM)
         O3 = (links[i, 3, 0] * MM, links[i, 3, 1] * MM, links[i, 3, 2] * MM)
         O4 = (links[i, 4, 0] * MM, links[i, 4, 1] * MM, links[i, 4, 2] * MM)
         z1 = (links[i, 0, 5], links[i, 0, 8], links[i, 0, 11])     # the turntable's z: every pivot axis
         x_boom = (links[i, 1, 3], links[i, 1, 6], links[i, 1, 9])
         x_cyl = (links[i, 4, 3], links[i, 4, 6], links[i, 4, 9])
-        # Per part (gravity, inertia): moments about O1 (all), O2 (boom side), O4 (cylinder side), O3 (head),
-        # and the sliding bodies' forces.
-        for part in range(2):
-            S1 = S2 = S3 = S4 = Fs = Fr = zero
-            for b in range(6):
-                m = mass[b]
-                R = (links[i, b, 3], links[i, b, 4], links[i, b, 5], links[i, b, 6], links[i, b, 7], links[i, b, 8],
-                     links[i, b, 9], links[i, b, 10], links[i, b, 11])
-                o = (links[i, b, 0] * MM, links[i, b, 1] * MM, links[i, b, 2] * MM)
-                rc = rot(R, com[b, 0], com[b, 1], com[b, 2])
-                c = (o[0] + rc[0], o[1] + rc[1], o[2] + rc[2])
-                if part == 0:
-                    F = (-m * gravity[0], -m * gravity[1], -m * gravity[2])
-                    M = zero
-                else:
-                    w = (links[i, b, 12], links[i, b, 13], links[i, b, 14])
-                    al = (links[i, b, 15], links[i, b, 16], links[i, b, 17])
-                    a = (links[i, b, 21] * MM, links[i, b, 22] * MM, links[i, b, 23] * MM)
-                    e0, e1, e2 = cross(al[0], al[1], al[2], rc[0], rc[1], rc[2])
-                    k0, k1, k2 = cross(w[0], w[1], w[2], rc[0], rc[1], rc[2])
-                    d0, d1, d2 = cross(w[0], w[1], w[2], k0, k1, k2)
-                    F = (m * (a[0] + e0 + d0), m * (a[1] + e1 + d1), m * (a[2] + e2 + d2))
-                    # In body axes: I alpha + omega x (I omega), then back to inertial axes.
-                    wb = rot_t(R, w[0], w[1], w[2])
-                    ab = rot_t(R, al[0], al[1], al[2])
-                    Iw = _mv(inertia, b, wb[0], wb[1], wb[2])
-                    Ia = _mv(inertia, b, ab[0], ab[1], ab[2])
-                    g0, g1, g2 = cross(wb[0], wb[1], wb[2], Iw[0], Iw[1], Iw[2])
-                    M = rot(R, Ia[0] + g0, Ia[1] + g1, Ia[2] + g2)
-                S1 = _add(S1, _moment(c, O1, F, M))
-                if b == BOOM or b == SLEEVE or b == HEAD:
-                    S2 = _add(S2, _moment(c, O2, F, M))
-                if b == SLEEVE or b == HEAD:
-                    Fs = _add(Fs, F)
-                if b == HEAD:
-                    S3 = _moment(c, O3, F, M)
-                if b == BARREL or b == ROD:
-                    S4 = _add(S4, _moment(c, O4, F, M))
-                if b == ROD:
-                    Fr = F
-            Q[i, part, 0] = S1[1]
-            # (dtheta/dl_Y are per mm: per m they are 1000 times as large)
-            Q[i, part, 1] = (dtheta2[i] * _dot(z1, S2) + dtheta4[i] * _dot(z1, S4)) / MM + _dot(x_cyl, Fr)
-            Q[i, part, 2] = _dot(x_boom, Fs)
-            Q[i, part, 3] = _dot(z1, S3)
+        # dtheta/dl_Y are per mm: per m they are 1000 times as large
+        k2, k4 = dtheta2[i] / MM, dtheta4[i] / MM
+        for part, (A, B, S, H, Cy, Rd) in numba.literal_unroll(((0, (gA, gB, gS, gH, gC, gR)),
+                                                                 (1, (iA, iB, iS, iH, iC, iR)))):
+            Q[i, part, 0] = A[1][1]                                  # about O1, the origin: y
+            Q[i, part, 1] = (k2 * _dot(z1, _about(B[1], O2, B[0])) + k4 * _dot(z1, _about(Cy[1], O4, Cy[0]))
+                             + _dot(x_cyl, Rd[0]))
+            Q[i, part, 2] = _dot(x_boom, S[0])
+            Q[i, part, 3] = _dot(z1, _about(H[1], O3, H[0]))
         if has_wrench:
             Fr = (wrench[i, 0], wrench[i, 1], wrench[i, 2])
             M3 = (wrench[i, 3], wrench[i, 4], wrench[i, 5])
-            Q[i, 2, 0] = -_moment(O3, O1, Fr, M3)[1]
-            Q[i, 2, 1] = -dtheta2[i] * _dot(z1, _moment(O3, O2, Fr, M3)) / MM
+            k0, k1, k2_ = cross(O3[0], O3[1], O3[2], Fr[0], Fr[1], Fr[2])
+            N0 = (M3[0] + k0, M3[1] + k1, M3[2] + k2_)               # about the origin
+            Q[i, 2, 0] = -N0[1]
+            Q[i, 2, 1] = -k2 * _dot(z1, _about(N0, O2, Fr))
             Q[i, 2, 2] = -_dot(x_boom, Fr)
             Q[i, 2, 3] = -_dot(z1, M3)
         else:
             Q[i, 2, 0] = Q[i, 2, 1] = Q[i, 2, 2] = Q[i, 2, 3] = 0.0
 
 
-@jit(nogil=True)
+#: The pick-force sums may be reordered (``reassoc``): LLVM then vectorizes the loop over the picks.
+_SUMS = dict(cache=True, nogil=True, error_model="numpy", fastmath={"contract", "reassoc"})
+
+
+@numba.njit(**_SUMS)
+def _moment_sums(r1, F, i, p):
+    """``W = sum_j r1_j F_j^T`` (row-major 9-tuple) and ``sum_j F_j`` of state i: flat ``r1`` (3 p,), ``F``
+    (n, 3 p), unsigned indices (no negative-index checks: the loop vectorizes)."""
+    w00 = w01 = w02 = w10 = w11 = w12 = w20 = w21 = w22 = 0.0
+    f0 = f1 = f2 = 0.0
+    u = np.uint64(i)
+    for j in range(np.uint64(p)):
+        k = np.uint64(3) * j
+        a0, a1, a2 = F[u, k], F[u, k + np.uint64(1)], F[u, k + np.uint64(2)]
+        x0, x1, x2 = r1[k], r1[k + np.uint64(1)], r1[k + np.uint64(2)]
+        w00 += x0 * a0
+        w01 += x0 * a1
+        w02 += x0 * a2
+        w10 += x1 * a0
+        w11 += x1 * a1
+        w12 += x1 * a2
+        w20 += x2 * a0
+        w21 += x2 * a1
+        w22 += x2 * a2
+        f0 += a0
+        f1 += a1
+        f2 += a2
+    return (w00, w01, w02, w10, w11, w12, w20, w21, w22), (f0, f1, f2)
+
+
+@numba.njit(**_SUMS)
 def pick_wrench(head, r1, F, out):
     """The rock's forces on the picks as one wrench at O3, per state, into ``out`` ``(n, 6)``: ``Fr = sum F_j``
     (N) and ``M3 = sum (R r1_j) x F_j`` (N m), inertial.
 
     ``head`` ``(n, 24)`` the head link (packed, mm); ``r1`` ``(p, 3)`` mm, head frame; ``F`` ``(n, p, 3)`` N,
-    inertial.  ``M3`` comes from ``W = sum_j r1_j F_j^T`` (9 multiply-adds per pick) and ``A = R W``:
-    ``M3 = (A_12 - A_21, A_20 - A_02, A_01 - A_10)``.
+    inertial (C-contiguous).  ``M3`` comes from ``W = sum_j r1_j F_j^T`` (9 multiply-adds per pick) and
+    ``A = R W``: ``M3 = (A_12 - A_21, A_20 - A_02, A_01 - A_10)``.
     """
     n, p = F.shape[0], F.shape[1]
+    flat, rf = F.reshape(n, 3 * p), r1.reshape(3 * p)
     for i in range(n):
-        w00 = w01 = w02 = w10 = w11 = w12 = w20 = w21 = w22 = 0.0
-        f0 = f1 = f2 = 0.0
-        for j in range(p):
-            a0, a1, a2 = F[i, j, 0], F[i, j, 1], F[i, j, 2]
-            x0, x1, x2 = r1[j, 0], r1[j, 1], r1[j, 2]
-            w00 += x0 * a0
-            w01 += x0 * a1
-            w02 += x0 * a2
-            w10 += x1 * a0
-            w11 += x1 * a1
-            w12 += x1 * a2
-            w20 += x2 * a0
-            w21 += x2 * a1
-            w22 += x2 * a2
-            f0 += a0
-            f1 += a1
-            f2 += a2
+        (w00, w01, w02, w10, w11, w12, w20, w21, w22), (f0, f1, f2) = _moment_sums(rf, flat, i, p)
         # A = R W (row d of R times column e of W); R is row-major in head[i, 3:12]
         A01 = head[i, 3] * w01 + head[i, 4] * w11 + head[i, 5] * w21
         A02 = head[i, 3] * w02 + head[i, 4] * w12 + head[i, 5] * w22

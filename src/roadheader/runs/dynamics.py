@@ -75,10 +75,12 @@ class DynamicsWriter:
         self.seen = 0
         self.elapsed = 0.0
 
-    def add(self, inputs: Mapping[str, object], t: np.ndarray | None, res, F: np.ndarray | None) -> None:
-        """One chunk: its input columns, times (or None), kinematics ``res`` and pick forces ``(k, p, 3)``."""
+    def add(self, inputs: Mapping[str, object], t: np.ndarray | None, res, F: np.ndarray | None = None,
+            wrench: np.ndarray | None = None) -> None:
+        """One chunk: its input columns, times (or None), kinematics ``res`` and pick forces ``(k, p, 3)`` (or
+        their ``wrench`` at O3 ``(k, 6)``, as the cutting kernel gives it)."""
         start = time.perf_counter()
-        out = from_kinematics(self.machine, res, F).columns()
+        out = from_kinematics(self.machine, res, F, wrench=wrench).columns()
         self.elapsed += time.perf_counter() - start
         lo = self.seen
         require_finite({k: v for k, v in out.items() if k != "p_Y"}, 1, lambda i: self.where(lo + i))
@@ -185,7 +187,7 @@ def write_dynamics(path: Path, shown: str, machine: Machine, states: Scenario | 
             for chunk in run:
                 n = chunk.t.size
                 dyn.add(inputs(lo, lo + n) if inputs is not None else chunk_inputs(chunk), chunk.t, chunk.result,
-                        chunk.F)
+                        wrench=chunk.wrench)
                 lo += n
         else:
             for lo, given, t, res in state_chunks(machine, source, inputs, solver, threads):
@@ -237,7 +239,7 @@ def write_costs(directory: Path, machine: Machine, scenario: Scenario, rock: Roc
         dyn = DynamicsWriter(directory / f"dynamics.{fmt}", fmt, f"dynamics.{fmt}", machine, scenario.n_states, where)
     with dyn.writer if dyn is not None else contextlib.nullcontext():
         if rock is not None:
-            consumer = None if dyn is None else (lambda c: dyn.add(chunk_inputs(c), c.t, c.result, c.F))
+            consumer = None if dyn is None else (lambda c: dyn.add(chunk_inputs(c), c.t, c.result, wrench=c.wrench))
             report = write_loads(directory, machine, scenario, rock, fmt, figures=figures, threads=threads,
                                  solver=solver, consumer=consumer)
             costs.lines += loads_lines(report)

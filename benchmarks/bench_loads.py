@@ -1,0 +1,166 @@
+"""Throughput of the cutting loads beside the pure kinematics kernel, the rock grid's convergence and size, and
+the memory of a long run.
+
+    python benchmarks/bench_loads.py [--short]
+
+Workload: the cutting-cycle preset (transverse-72, 72 picks, 60 s at 500 Hz) in the sandstone-60 rock.
+Figures, each the best of several repetitions on one thread:
+
+- the kinematics kernel alone on the same states and picks (loop, links, pick position, velocity and
+  acceleration) -- the reference the cutting is compared with;
+- the cutting kernel alone (depth of cut, forces, head loads and the rock update) on precomputed head links;
+- a whole run (``LoadsRun``: head kinematics, cutting, per-run sums), at 500 Hz and at 1 kHz;
+- specific energy and peak torque at 5, 2.5 (the default) and 1.25 mm cells, for the cycle and its lifting
+  variant: the change from the default to half of it must stay below 2 %;
+- the peak memory of a 10-minute run at 1 kHz (the rock grid is fixed by the head's reach, not the duration).
+
+``--short`` is the quick run CI makes so that the benchmark cannot silently break.
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+import roadheader as rh
+from bench_kernel import best, machine_info
+from roadheader.cutting import kernel as cut_kernel
+from roadheader.cutting.loads import CutPicks, LoadsRun, StateSource, cutting_loads, head_range
+from roadheader.cutting.surface import BYTES_PER_CELL, DEFAULT_RESOLUTION, RockSurface
+from roadheader.kinematics import kernel
+from roadheader.kinematics.chain import HEAD
+from roadheader.kinematics.model import model_of
+from roadheader.model.machine import centre_machine
+from roadheader.motion.simulation import actuator_states
+
+CHUNK = 4096
+
+
+def head_links(machine, scenario) -> tuple[np.ndarray, np.ndarray]:
+    t = scenario.times(0, scenario.n_states)
+    res = rh.forward(centre_machine(machine), actuator_states(scenario, t))
+    return np.ascontiguousarray(res.links.pack()[:, HEAD]), np.diff(t, prepend=t[0])
+
+
+def cut_only(machine, scenario, rock, head, dt, resolution=DEFAULT_RESOLUTION) -> float:
+    """Seconds the cutting kernel takes over the whole run (fresh rock, chunks of CHUNK states)."""
+    cp = CutPicks.of(machine, rock)
+    z, y, _ = head_range(machine, StateSource(scenario))
+    r = cp.reach
+    s = RockSurface.covering((z[0] - r, z[1] + r), (y[0] - r, y[1] + r), resolution, rock.face_x)
+    p = machine.n_picks
+    carry = [np.zeros(24), np.zeros(p), np.zeros(p, dtype=np.int64), np.zeros(p, dtype=np.int8),
+             np.zeros(1, dtype=np.int8), np.zeros(1, dtype=np.int64)]
+    out = [np.empty((CHUNK, p)), np.empty((CHUNK, p)), np.empty((CHUNK, p)), np.empty((CHUNK, p, 3)),
+           np.empty((cut_kernel.STATE_ROWS, CHUNK)), np.zeros(p)]
+    start = time.perf_counter()
+    for lo in range(0, head.shape[0], CHUNK):
+        h, d = head[lo:lo + CHUNK], dt[lo:lo + CHUNK]
+        k = h.shape[0]
+        depth, Fc, Fn, F, state, vol = out
+        cut_kernel.cut(h, d, cp.r1, cp.axes, cp.foot, cp.normals, cp.coef, rock.normal_ratio, s.x, s.before, s.tag,
+                       s.z0, s.y0, s.h, s.face_x, *carry, depth[:k], Fc[:k], Fn[:k], F[:k], state[:, :k], vol)
+    return time.perf_counter() - start
+
+
+def kinematics_only(machine, scenario):
+    """A function that runs the kinematics kernel over the whole run (states made beforehand, reused buffers)."""
+    model = model_of(machine)
+    t = scenario.times(0, scenario.n_states)
+    values = np.ascontiguousarray(rh.make_states(machine, actuator_states(scenario, t)).values)
+    p = machine.n_picks
+    links, loop = np.empty((CHUNK, 6, kernel.LINK_SIZE)), np.empty((kernel.LOOP_ROWS, CHUNK))
+    pos, vel, acc = (np.empty((CHUNK, p, 3)) for _ in range(3))
+    flags = np.empty(CHUNK, dtype=np.int8)
+    parts = [np.ascontiguousarray(values[:, lo:lo + CHUNK]) for lo in range(0, values.shape[1], CHUNK)]
+
+    def run():
+        for s in parts:
+            k = s.shape[1]
+            kernel.run(model.geo, s, model.r1, None, 1, links[:k], pos[:k], vel[:k], acc[:k], loop[:, :k], flags[:k])
+
+    return run
+
+
+def whole_run(machine, scenario, rock) -> float:
+    start = time.perf_counter()
+    for _ in LoadsRun(machine, scenario, rock):
+        pass
+    return time.perf_counter() - start
+
+
+def long_run_memory(minutes: float) -> str:
+    """Peak resident memory (VmHWM: unlike ru_maxrss it does not carry the parent's over exec) of a separate
+    process cutting the cycle extended to ``minutes`` at 1 kHz, streamed."""
+    code = f"""
+import time, roadheader as rh
+from roadheader.cutting.loads import LoadsRun
+m, r = rh.load_machine("transverse-72"), rh.load_rock("sandstone-60")
+s = rh.load_scenario("cutting-cycle").replace(dt=0.001, duration={minutes * 60.0})
+start = time.perf_counter()
+run = LoadsRun(m, s, r)
+for _ in run:
+    pass
+hwm = [l for l in open("/proc/self/status") if l.startswith("VmHWM")][0].split()[1]
+print(run.n_states, time.perf_counter() - start, int(hwm) / 1024)
+"""
+    n, el, rss = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+    return (f"{minutes:g} min at 1 kHz = {int(n)} states x 72 picks streamed in {float(el):.1f} s, "
+            f"peak memory {float(rss):.0f} MB")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--reps", type=int, default=3)
+    ap.add_argument("--short", action="store_true", help="a quick run (CI)")
+    args = ap.parse_args()
+    machine, rock = rh.load_machine("transverse-72"), rh.load_rock("sandstone-60")
+    scenario = rh.load_scenario("cutting-cycle")
+    if args.short:
+        scenario, args.reps = scenario.replace(duration=6.0), 1
+    head, dt = head_links(machine, scenario)
+    cut_only(machine, scenario.replace(duration=0.1), rock, head[:50], dt[:50])      # load the compiled kernels
+    kinematics_only(machine, scenario.replace(duration=0.1))()
+    n_ps = scenario.n_states * machine.n_picks
+    print(f"machine: {machine_info()}")
+    print(f"workload: {scenario.name} on {machine.name} ({machine.n_picks} picks) in {rock.name}, "
+          f"{scenario.n_states} states ({scenario.duration:g} s at {1 / scenario.dt:g} Hz), one thread, "
+          f"best of {args.reps}")
+    kin = n_ps / best(kinematics_only(machine, scenario), args.reps)
+    cut = n_ps / min(cut_only(machine, scenario, rock, head, dt) for _ in range(args.reps))
+    run = n_ps / best(lambda: whole_run(machine, scenario, rock), args.reps)
+    print(f"  kinematics kernel (picks' position, velocity, acceleration): {kin / 1e6:7.1f} M pick-states/s")
+    print(f"  cutting kernel (depth, forces, head loads, rock update)    : {cut / 1e6:7.1f} M pick-states/s "
+          f"({kin / cut:.1f}x the kinematics' time)")
+    print(f"  whole loads run (head kinematics + cutting + sums)          : {run / 1e6:7.1f} M pick-states/s")
+    fast = scenario.replace(dt=0.001)
+    head1k, dt1k = head_links(machine, fast)
+    cut1k = fast.n_states * machine.n_picks / min(cut_only(machine, fast, rock, head1k, dt1k)
+                                                  for _ in range(args.reps))
+    print(f"  cutting kernel at 1 kHz                                     : {cut1k / 1e6:7.1f} M pick-states/s")
+    z, y, _ = head_range(machine, StateSource(scenario))
+    r = CutPicks.of(machine, rock).reach
+    grid = RockSurface.covering((z[0] - r, z[1] + r), (y[0] - r, y[1] + r), DEFAULT_RESOLUTION, rock.face_x)
+    print(f"  rock grid: {grid.shape[0]} x {grid.shape[1]} cells of {DEFAULT_RESOLUTION:g} mm = "
+          f"{grid.shape[0] * grid.shape[1] * BYTES_PER_CELL / 1e6:.1f} MB (fixed by the head's reach over the run)")
+    print("resolution (mm):      5.0 -> 2.5 (default) -> 1.25: specific energy MJ/m^3, peak torque N m")
+    for preset in ("cutting-cycle", "cutting-cycle-lift"):
+        sc = rh.load_scenario(preset).replace(duration=6.0) if args.short else rh.load_scenario(preset)
+        rows = [cutting_loads(machine, sc, rock, resolution=h).summary for h in (5.0, 2.5, 1.25)]
+        se = " -> ".join(f"{s.specific_energy:.4f}" for s in rows)
+        tq = " -> ".join(f"{s.torque_peak:.0f}" for s in rows)
+        change = max(abs(rows[2].specific_energy / rows[1].specific_energy - 1),
+                     abs(rows[2].torque_peak / rows[1].torque_peak - 1))
+        print(f"  {preset:20s}: SE {se}; peak T3 {tq}; default vs half: {100 * change:.2f} %")
+    if args.short:
+        print(f"  long run: {long_run_memory(0.2)}")
+    else:
+        print(f"  long run: {long_run_memory(10.0)}")
+
+
+if __name__ == "__main__":
+    main()

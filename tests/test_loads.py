@@ -1,0 +1,197 @@
+"""Cutting loads: the pick-force models against hand values, the rock surface against the milling limit and
+the swept volume, the head loads against the pick forces, the energy against the work along the paths, the
+resolution's convergence, chunking, and bad rocks."""
+
+import numpy as np
+import pytest
+import shapely
+
+import roadheader as rh
+from roadheader.cutting.loads import LoadsRun, cutting_loads
+from roadheader.cutting.rock import Rock
+from roadheader.errors import InputError
+from roadheader.kinematics.inverse import inverse
+from roadheader.model import Picks
+
+TIP = np.radians(80.0)
+
+
+def cylinder_machine(radius, tracks, per_track, width):
+    """transverse-72's boom with a plain cylinder head: ``tracks`` tracks of ``width`` mm side by side along
+    the head axis, ``per_track`` picks each, evenly spaced round, all at ``radius`` mm (bands that abut)."""
+    z = (np.arange(tracks) - (tracks - 1) / 2) * width
+    angles = 2 * np.pi * np.arange(per_track) / per_track
+    r1 = [[radius * np.cos(a + 0.7 * k), radius * np.sin(a + 0.7 * k), zk] for k, zk in enumerate(z) for a in angles]
+    names = [f"t{k}p{j}" for k in range(tracks) for j in range(per_track)]
+    base = rh.load_machine("transverse-72")
+    return base.replace(picks=Picks.explicit(names, r1, width=width), head=None, limits=rh.Limits())
+
+
+def head_centre(machine, **states):
+    return rh.forward(machine.replace(picks=Picks.explicit(("O3",), [[0.0, 0.0, 0.0]]), head=None),
+                      states).picks.position[:, 0]
+
+
+# --- the force models -----------------------------------------------------------------------------------
+
+
+def test_evans_against_hand_value():
+    # Fc = 16 pi bts^2 d^2 / (ucs cos^2(theta/2)) = 125663.7 / (60 x 0.586824) = 3569.03 N
+    rock = Rock("r", ucs=60.0, bts=5.0, model="evans")
+    assert rock.cutting_force(10.0, TIP) == pytest.approx(3569.03, abs=0.01)
+    assert rock.cutting_force(5.0, TIP) == pytest.approx(3569.03 / 4, abs=0.01)   # quadratic in the depth
+
+
+def test_roxborough_liu_and_goktan_against_hand_values():
+    half, psi = np.radians(40.0), 0.2
+    rl = Rock("r", ucs=60.0, bts=5.0, model="roxborough-liu", friction_angle=psi)
+    hand = 16 * np.pi * 25 * 60 * 100 / (2 * 5 + 60 * np.cos(half) * (1 + np.tan(psi) / np.tan(half))) ** 2
+    assert rl.cutting_force(10.0, TIP) == pytest.approx(hand, rel=1e-12)
+    # 7539822 / (10 + 60 x 0.766044 x (1 + 0.202710 / 0.839100))^2 = 7539822 / 67.0680^2
+    assert hand == pytest.approx(1676.30, abs=0.01)
+    gk = Rock("r", ucs=60.0, bts=5.0, model="goktan", friction_angle=psi)
+    assert gk.cutting_force(10.0, TIP) == pytest.approx(4 * np.pi * 5 * 100 * np.sin(half + psi) ** 2
+                                                        / np.cos(half + psi), rel=1e-12)
+    # without friction and with bts << ucs, Roxborough-Liu is Evans'
+    weak = dict(ucs=60.0, bts=0.01)
+    assert (Rock("r", model="roxborough-liu", friction_angle=0.0, **weak).cutting_force(10.0, TIP)
+            == pytest.approx(Rock("r", model="evans", **weak).cutting_force(10.0, TIP), rel=1e-3))
+
+
+@pytest.mark.parametrize("kw, key", [
+    (dict(ucs=0.0, bts=5.0), "ucs"), (dict(ucs=-60.0, bts=5.0), "ucs"), (dict(ucs=60.0, bts=0.0), "bts"),
+    (dict(ucs=60.0, bts=-1.0), "bts"), (dict(ucs=60.0, bts=70.0), "bts"), (dict(ucs=60, bts=5, model="mohr"), "model"),
+    (dict(ucs=60.0, bts=5.0, model="goktan"), "friction_angle"), (dict(ucs=60.0, bts=5.0, normal_ratio=-1), "normal_ratio"),
+    (dict(ucs=float("nan"), bts=5.0), "ucs"),
+])
+def test_bad_rock_is_a_typed_error_naming_its_key(kw, key):
+    with pytest.raises(InputError) as e:
+        Rock("r", **kw)
+    assert e.value.key == key and "\n" not in str(e.value)
+
+
+# --- the rock as it is cut ------------------------------------------------------------------------------
+
+
+def test_milling_limit_depth_is_the_feed_per_pick_times_sin_phi_e():
+    """A cylinder head sumped B into a flat face, fed across it (up, perpendicular to its axis) at constant
+    speed: in the steady state the largest depth of cut is f_z sin(phi_e), cos(phi_e) = 1 - B / R."""
+    R, B, omega, per_track = 500.0, 100.0, 4.2, 2
+    machine = cylinder_machine(R, tracks=1, per_track=per_track, width=10.0)
+    f_z = 4.0                                               # mm per pick
+    speed = f_z * per_track * omega / (2 * np.pi)           # mm/s of the head centre
+    dt, duration = 0.002, 80.0
+    t = np.arange(0.0, duration + dt / 2, dt)
+    o3 = head_centre(machine, H=0.0, l_Y=1900.0, l_S=1600.0)[0]
+    path = np.tile(o3, (t.size, 1))
+    path[:, 1] += speed * (t - duration / 2)                # straight up through the start pose
+    ik = inverse(machine, path, np.tile([0.0, speed, 0.0], (t.size, 1)))
+    states = {"t": t, **ik.states(), "theta3": omega * t, "omega3": np.full(t.size, omega)}
+    rock = Rock("r", ucs=60.0, bts=5.0, face_x=o3[0] + R - B)
+    loads = cutting_loads(machine, states, rock)
+    steady = t > duration - 10.0                            # the head has left its sump far behind
+    expected = f_z * np.sqrt(1 - (1 - B / R) ** 2)
+    assert loads.depth[steady].max() == pytest.approx(expected, rel=0.02)
+    assert loads.depth[t < 1.0].max() > 3 * expected        # the sump itself cut deeper: this is not trivially met
+
+
+def test_pure_sump_removes_the_swept_envelope():
+    """Sumping a cylinder head into a flat face along the boom, then turning it in place for two revolutions,
+    removes the rock the head's envelope sweeps: the stadium of its circle over the sump, inside the face."""
+    R, L_track, tracks = 500.0, 20.0, 20
+    machine = cylinder_machine(R, tracks=tracks, per_track=2, width=L_track)
+    omega, dt = 4.2, 0.002
+    t = np.arange(0.0, 13.0 + dt / 2, dt)
+    ramp = np.clip(t / 10.0, 0.0, 1.0)
+    stroke = 200.0
+    s = 0.5 - 0.5 * np.cos(np.pi * ramp)                    # smooth 0 -> 1 over 10 s, then held
+    s_dot = np.where(t < 10.0, 0.5 * np.pi / 10.0 * np.sin(np.pi * ramp), 0.0)
+    s_ddot = np.where(t < 10.0, 0.5 * (np.pi / 10.0) ** 2 * np.cos(np.pi * ramp), 0.0)
+    states = {"t": t, "H": 0.0, "l_Y": 1900.0, "l_S": 1400.0 + stroke * s, "l_S_dot": stroke * s_dot,
+              "l_S_ddot": stroke * s_ddot, "theta3": omega * t, "omega3": omega}
+    start, end = (head_centre(machine, H=0.0, l_Y=1900.0, l_S=l_S)[0] for l_S in (1400.0, 1600.0))
+    face = start[0] + R - 10.0                              # the head starts 10 mm inside the face
+    loads = cutting_loads(machine, states, Rock("r", ucs=60.0, bts=5.0, face_x=face))
+    swept = shapely.LineString([start[:2], end[:2]]).buffer(R, quad_segs=512)
+    inside = shapely.box(face, -1e5, 1e5, 1e5)
+    expected = swept.intersection(inside).area * tracks * L_track * 1e-9        # m^3
+    assert loads.summary.volume == pytest.approx(expected, rel=0.02)
+    assert loads.V[-1] == pytest.approx(loads.surface.removed_volume(), rel=1e-6)
+
+
+@pytest.fixture(scope="module")
+def cycle():
+    """The first 8 s of the cutting cycle on transverse-72 in the 60 MPa sandstone (the sump begins)."""
+    machine = rh.load_machine("transverse-72")
+    scenario = rh.load_scenario("cutting-cycle").replace(duration=8.0)
+    return machine, scenario, cutting_loads(machine, scenario, rh.load_rock("sandstone-60"))
+
+
+def test_head_torque_is_the_moment_of_the_pick_forces(cycle):
+    machine, scenario, loads = cycle
+    assert loads.summary.cutting_states > 100
+    res = rh.forward(machine, loads.states)
+    links = res.links
+    o3, axis = links.origin[:, 3], links.rotation[:, 3, :, 2]
+    moment = np.cross(res.picks.position - o3[:, None], loads.F).sum(axis=1)          # N mm
+    T3 = -np.einsum("ni,ni->n", axis, moment) * 1e-3
+    np.testing.assert_allclose(loads.T3_cut, T3, rtol=1e-9, atol=1e-6 * np.abs(T3).max())
+    np.testing.assert_allclose(loads.wrench[:, :3], loads.F.sum(axis=1), rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(loads.wrench[:, 3:], moment * 1e-3, rtol=1e-9, atol=1e-9 * np.abs(moment).max())
+    # and the forces are what the model says: Fc = C d^2, Fn = ratio Fc, F against the tip's velocity
+    C = rh.load_rock("sandstone-60").cutting_coefficient(machine.all_picks.tip_angle)
+    np.testing.assert_allclose(loads.Fc, C * loads.depth**2, rtol=1e-12)
+    np.testing.assert_allclose(np.linalg.norm(loads.F, axis=-1), np.hypot(loads.Fc, loads.Fn), rtol=1e-9, atol=1e-9)
+    power = -np.einsum("npi,npi->np", loads.F, res.picks.velocity).sum(axis=1) * 1e-6     # kW
+    np.testing.assert_allclose(loads.P_cut, power, rtol=1e-9, atol=1e-9)
+
+
+def test_work_of_the_pick_forces_along_their_paths_is_the_cutting_energy(cycle):
+    """The summary's energy sums P dt; the work of the (stepwise constant) pick forces along the exact paths
+    differs from it by the velocity's turn over a step, O(omega3 dt) = 0.4 % here."""
+    machine, scenario, loads = cycle
+    p = rh.forward(machine, loads.states).picks.position
+    work = -np.einsum("npi,npi->", loads.F[1:], np.diff(p, axis=0)) * 1e-3             # J
+    assert loads.summary.energy > 1e4
+    assert work == pytest.approx(loads.summary.energy, rel=0.01)
+
+
+def test_chunks_carry_the_rock_and_the_passes():
+    """Cut in chunks of 7 states or all at once, every number is the same (the running volume to round-off)."""
+    machine = rh.load_machine("transverse-72")
+    scenario = rh.load_scenario("cutting-cycle").replace(duration=3.0)
+    rock = rh.load_rock("sandstone-60")
+    whole = list(LoadsRun(machine, scenario, rock, chunk_states=1 << 20))[0]
+    parts = list(LoadsRun(machine, scenario, rock, chunk_states=7))
+    for k in ("depth", "F", "T3_cut", "dV"):
+        np.testing.assert_array_equal(getattr(whole, k), np.concatenate([getattr(c, k) for c in parts]))
+    np.testing.assert_allclose(whole.V, np.concatenate([c.V for c in parts]), rtol=1e-12)
+    assert whole.depth.max() > 0
+
+
+@pytest.mark.parametrize("preset", ["cutting-cycle", "cutting-cycle-lift"])
+def test_default_resolution_is_converged(preset):
+    """Halving the default cell size changes the specific energy and the peak torque by < 2 %."""
+    machine, rock = rh.load_machine("transverse-72"), rh.load_rock("sandstone-60")
+    scenario = rh.load_scenario(preset)
+    a = cutting_loads(machine, scenario, rock).summary
+    b = cutting_loads(machine, scenario, rock, resolution=a.resolution / 2).summary
+    assert a.resolution == 2.5
+    assert b.specific_energy == pytest.approx(a.specific_energy, rel=0.02)
+    assert b.torque_peak == pytest.approx(a.torque_peak, rel=0.02)
+
+
+def test_a_face_never_reached_is_a_warning_not_a_silent_zero():
+    machine = rh.load_machine("transverse-72")
+    scenario = rh.load_scenario("cutting-cycle").replace(duration=1.0)
+    loads = cutting_loads(machine, scenario, Rock("far", ucs=60.0, bts=5.0, face_x=20000.0))
+    assert loads.summary.volume == 0 and loads.depth.max() == 0
+    assert any("nothing was cut" in w and "20000" in w for w in loads.summary.warnings)
+
+
+def test_states_must_have_increasing_times():
+    machine, rock = rh.load_machine("transverse-72"), rh.load_rock("sandstone-60")
+    with pytest.raises(InputError, match="strictly increasing.*row 3"):
+        cutting_loads(machine, {"t": [0.0, 0.1, 0.1], "H": 0.0, "l_Y": 1900.0, "l_S": 1500.0}, rock)
+    with pytest.raises(InputError, match="'t'"):
+        cutting_loads(machine, {"H": [0.0], "l_Y": [1900.0], "l_S": [1500.0]}, rock)
