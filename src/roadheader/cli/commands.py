@@ -1,3 +1,3 @@
 """Import every command module, each of which registers its command on :data:`~roadheader.cli.app.cli`."""
 
-from . import coverage, dynamics, fk, ik, loads, machine, plan, simulate, view  # noqa: F401
+from . import coverage, dynamics, fk, ik, loads, machine, plan, simulate, sweep, view  # noqa: F401

@@ -1,0 +1,82 @@
+"""Scaling of a design study on Dask: 1 against 2 local workers, and what scheduling and I/O cost.
+
+    python benchmarks/bench_sweep.py [--short]
+
+Workload: the lacing-72 preset study (transverse-72's lead x tilt x tip angle on the cutting cycle in the
+60 MPa sandstone): its first 16 designs, and all 48.  Each run starts its own LocalCluster (worker processes,
+one thread each) and warms the workers up (one short design each: the compiled kernels loaded) before the clock
+starts; results go to a
+fresh output directory as they complete, as ``roadheader sweep`` writes them.  Overhead is the workers' time not
+spent computing designs: ``1 - (sum of design seconds) / (wall x workers)``.
+
+``--short`` (CI) runs 4 designs of a 6 s cycle instead.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import tempfile
+import time
+from pathlib import Path
+
+import roadheader as rh
+from bench_kernel import machine_info
+
+
+def warm(client, study) -> None:
+    """Run one short design on every worker: numba loads each kernel's cached machine code on its first call."""
+    from roadheader.sweeps.metrics import build_design, evaluate
+
+    data, source, where = study.bases["scenario"]
+    files = {**study.bases, "scenario": ({**data, "duration": 0.2}, source, where)}
+
+    def one():
+        return evaluate(study.metrics, *build_design(files))[0]
+    client.run(one)
+
+
+def timed(study, workers: int) -> tuple[float, float]:
+    """Wall time and the designs' own seconds of ``study`` on a fresh LocalCluster of ``workers``."""
+    from distributed import Client, LocalCluster
+
+    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None) as c, \
+            Client(c) as client, tempfile.TemporaryDirectory() as out:
+        warm(client, study)
+        start = time.perf_counter()
+        table = rh.sweep(study, client, out=Path(out) / "s")
+        wall = time.perf_counter() - start
+    assert (table["status"] == "ok").all(), table[table["status"] != "ok"]["error"].tolist()
+    return wall, float(table["seconds"].sum())
+
+
+def sixteen(study, short: bool):
+    """The study's lead x tilt grid at its middle tip angle (80 deg): 16 designs (4 when ``short``)."""
+    lead, tilt, tip = (study.vary[k] for k in study.keys)
+    lead, tilt = list(lead), list(tilt.values())
+    keys = study.keys
+    vary = {keys[0]: lead[:2] if short else lead, keys[1]: tilt[:2] if short else tilt, keys[2]: [tip[1]]}
+    return dataclasses.replace(study, vary=vary)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--short", action="store_true", help="a quick run (CI)")
+    args = ap.parse_args()
+    study = rh.load_study("lacing-72")
+    if args.short:
+        data, source, where = study.bases["scenario"]
+        study = dataclasses.replace(study, bases={**study.bases, "scenario": ({**data, "duration": 6.0}, source, where)})
+    print(f"machine: {machine_info()}")
+    runs = [("lead x tilt at 80 deg", sixteen(study, args.short))] + ([] if args.short else [("the whole study", study)])
+    for label, s in runs:
+        one, work1 = timed(s, 1)
+        two, work2 = timed(s, 2)
+        print(f"{s.name}, {label} ({s.n_designs} designs, {work1 / s.n_designs:.2f} s of compute each):")
+        print(f"  1 worker : {one:7.2f} s wall, overhead {100 * (1 - work1 / one):5.1f} %")
+        print(f"  2 workers: {two:7.2f} s wall, overhead {100 * (1 - work2 / (2 * two)):5.1f} %; speed-up "
+              f"{one / two:.2f}x")
+
+
+if __name__ == "__main__":
+    main()

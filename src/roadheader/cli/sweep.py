@@ -1,0 +1,66 @@
+"""``roadheader sweep``: a design study on Dask, on this machine or on a cluster."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import click
+
+from ..io.loaders import load_study
+from .app import cli, echo, warn
+
+
+@cli.command("sweep")
+@click.argument("study_spec", metavar="STUDY")
+@click.option("--out", "-o", "out_dir", required=True, type=click.Path(path_type=Path),
+              help="Directory for sweep.parquet, the designs as they complete, and the figures; a run into the "
+                   "same directory resumes.")
+@click.option("--workers", type=click.IntRange(1), default=None,
+              help="Worker processes of the local cluster (one thread each) [default: the cores].")
+@click.option("--scheduler", default=None, help="Address of an existing Dask scheduler (tcp://host:8786).")
+@click.option("--scheduler-file", default=None, type=click.Path(dir_okay=False),
+              help="The scheduler file of an existing cluster (dask scheduler --scheduler-file F).")
+@click.option("--force", is_flag=True, help="Replace another study's results in --out.")
+@click.option("--figures/--no-figures", default=True, show_default=True, help="Draw sweep.png and pareto.png.")
+def sweep_cmd(study_spec: str, out_dir: Path, workers: int | None, scheduler: str | None, scheduler_file: str | None,
+              force: bool, figures: bool) -> None:
+    """Run a design study (a TOML file or preset, e.g. lacing-72): every design's metrics, one row each in
+    DIR/sweep.parquet.
+
+    Without --scheduler/--scheduler-file (or DASK_SCHEDULER_ADDRESS) the study runs on a local Dask cluster.
+    """
+    from ..runs.sweep import failure_warning, sweep_job, sweep_lines
+
+    study = load_study(study_spec)
+    bar = None
+    failures = [0]
+
+    def on_start(todo: int, total: int, dashboard: str | None):
+        nonlocal bar
+        if dashboard:
+            echo(f"dask dashboard: {dashboard}")
+        bar = click.progressbar(length=todo, label=f"{study.name}: {total - todo} of {total} done before",
+                                file=sys.stderr, show_eta=True, show_pos=True,
+                                item_show_func=lambda _: f"failures {failures[0]}" if failures[0] else None)
+        bar.__enter__()
+
+        def progress(row: dict) -> None:
+            failures[0] += row["status"] != "ok"
+            bar.update(1, row)
+        return progress
+
+    try:
+        report = sweep_job(study, out_dir, workers=workers, scheduler=scheduler, scheduler_file=scheduler_file,
+                           force=force, figures=figures, on_start=on_start)
+    finally:
+        if bar is not None:
+            bar.__exit__(None, None, None)
+    for line in sweep_lines(report):
+        echo(line)
+    echo(f"  wrote {out_dir / 'sweep.parquet'}" + (f" and {', '.join(report.figures)}" if report.figures else ""))
+    warning = failure_warning(report.table)
+    if warning:
+        warn(warning)
+    for note in study.notes:
+        echo(f"note: {note}")

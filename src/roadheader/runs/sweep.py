@@ -1,0 +1,115 @@
+"""The sweep job: a study on Dask into a resumable directory (:mod:`~roadheader.sweeps.engine`), its figures, and
+the table of its best designs that it prints."""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..sweeps import study_section
+from ..sweeps.engine import STATUS_OK, Store, connect, run_study
+from ..sweeps.metrics import METRICS
+from ..sweeps.study import Study
+
+
+@dataclass
+class SweepReport:
+    """What a sweep did: the ``table`` (DataFrame), how many designs it ran now (``ran``) and had before
+    (``resumed``), the wall time, where it ran, its dashboard, and the figures written."""
+
+    study: Study
+    table: object
+    ran: int
+    resumed: int
+    wall: float
+    engine: str
+    dashboard: str | None
+    figures: list[str]
+
+
+def sweep_job(study: Study, out: Path, *, workers: int | None = None, scheduler: str | None = None,
+              scheduler_file: str | None = None, force: bool = False, figures: bool = True,
+              on_start: Callable[[int, int, str | None], Callable[[dict], None]] | None = None) -> SweepReport:
+    """Run ``study`` into ``out``.  ``on_start(todo, total, dashboard)`` is called once the cluster is up and
+    returns the function told of every design done (the progress bar)."""
+    store = Store(out, study, force)
+    section = study_section(study)
+    done = len(store.done() & {study.design_id(p) for p in study.designs()})
+    client, cluster = connect(workers, scheduler, scheduler_file)
+    try:
+        engine = (f"LocalCluster of {len(cluster.workers)} worker(s), 1 thread each" if cluster is not None
+                  else f"the cluster at {client.scheduler.address} ({len(client.scheduler_info()['workers'])} "
+                       "worker(s))")
+        dashboard = getattr(client, "dashboard_link", None)
+        progress = on_start(study.n_designs - done, study.n_designs, dashboard) if on_start else None
+        start = time.perf_counter()
+        table = run_study(study, client, store, section, progress)
+        wall = time.perf_counter() - start
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    names = []
+    if figures and len(table):
+        names = _figures(study, table, store.directory)
+    return SweepReport(study, table, study.n_designs - done, done, wall, engine, dashboard, names)
+
+
+def _figures(study: Study, table, directory: Path) -> list[str]:
+    from ..viz.sweep import save_sweep_figures
+
+    tmp = directory / f".figures.{os.getpid()}.partial"
+    tmp.mkdir(exist_ok=True)
+    try:
+        directions = {m: METRICS[m].lower_is_better for m in study.metrics}
+        paths = save_sweep_figures(table, study.keys, study.metrics, study.pareto, directions, tmp)
+        for p in paths:
+            os.replace(p, directory / p.name)
+        return [p.name for p in paths]
+    finally:
+        for p in tmp.iterdir():
+            p.unlink()
+        tmp.rmdir()
+
+
+def best_rows(study: Study, table):
+    """The designs that ran, best first by the study's rank metric (its first metric by default)."""
+    rank = study.rank or study.metrics[0]
+    ok = table[table["status"] == STATUS_OK]
+    return ok.sort_values(rank, ascending=METRICS[rank].lower_is_better, kind="stable"), rank
+
+
+def sweep_lines(report: SweepReport) -> list[str]:
+    """The summary the sweep prints: counts, time, and the best designs."""
+    s, t = report.study, report.table
+    counts = t["status"].value_counts().to_dict() if len(t) else {}
+    seconds = float(t["seconds"].sum()) if len(t) else 0.0
+    lines = [f"study {s.name} ({s.source}): {s.n_designs} designs ({report.resumed} already done, {report.ran} run "
+             f"now) on {report.engine}",
+             f"  {counts.get(STATUS_OK, 0)} ok, {counts.get('invalid', 0)} invalid, {counts.get('failed', 0)} failed; "
+             f"wall {report.wall:.1f} s, design compute {seconds:.1f} s in all"]
+    best, rank = best_rows(s, t)
+    if len(best):
+        show = list(s.keys) + [rank] + [m for m in s.metrics if m != rank][:3]
+        lines.append(f"  best {min(s.best, len(best))} by {rank} ({'lower' if METRICS[rank].lower_is_better else 'higher'}"
+                     " is better):")
+        lines.append("    " + "  ".join(["id".ljust(16)] + [k.split(".")[-1][:14].rjust(14) for k in show]))
+        for _, row in best.head(s.best).iterrows():
+            cells = [f"{row[k]:.6g}" if isinstance(row[k], (float, np.floating)) else str(row[k]) for k in show]
+            lines.append("    " + "  ".join([str(row["id"]).ljust(16)] + [c.rjust(14) for c in cells]))
+    return lines
+
+
+def failure_warning(table) -> str | None:
+    """A warning that counts the designs that did not run, with the first one's error."""
+    bad = table[table["status"] != STATUS_OK] if len(table) else table
+    if not len(bad):
+        return None
+    first = bad.iloc[0]
+    return (f"{len(bad)} of {len(table)} designs did not run (first: design {int(first['design'])}, {first['status']}: "
+            f"{first['error']})")

@@ -1,0 +1,61 @@
+"""Design studies on Dask: a base machine, motion and rock, parameters varied over a grid or a sample, and the
+metrics of every design, computed on a local or a remote cluster.
+
+- :mod:`~roadheader.sweeps.study` -- the study, its designs and their ids, each design's files;
+- :mod:`~roadheader.sweeps.metrics` -- the metrics and the evaluation of one design;
+- :mod:`~roadheader.sweeps.engine` -- the Dask client, the tasks, the resumable output directory.
+
+Dask and pandas are imported only when a study runs (``pip install 'roadheader[sweep]'``).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from .study import Study
+
+
+def load_study(spec: str | Path) -> Study:
+    """A study TOML file, or a preset by name (``lacing-72``)."""
+    from ..io.loaders import load_study as load
+
+    return load(spec)
+
+
+def sweep(study: Study | str | Path, client=None, *, out: str | Path | None = None, workers: int | None = None,
+          force: bool = False, progress=None):
+    """Run every design of ``study`` (a :class:`Study`, a study file or preset) and return its table, a pandas
+    DataFrame in study order: ``design``, ``id``, the parameters, the metrics, ``status``, ``error``,
+    ``seconds``, ``worker``.
+
+    ``client``: a ``distributed.Client`` (default: a ``LocalCluster`` of ``workers`` processes, closed
+    afterwards).  ``out``: a directory to write the results to as they complete, and to resume from
+    (:mod:`~roadheader.sweeps.engine`).  ``progress(row)`` is told of every design done.
+    """
+    from .engine import Store, connect, run_study
+
+    study = study if isinstance(study, Study) else load_study(study)
+    store = Store(Path(out), study, force) if out is not None else None
+    section = study_section(study)
+    owned = None
+    if client is None:
+        client, owned = connect(workers)
+    try:
+        return run_study(study, client, store, section, progress)
+    finally:
+        if owned is not None:
+            client.close()
+            owned.close()
+
+
+def study_section(study: Study):
+    """The study's section (built once, sent to every worker), or None for a scenario study."""
+    if "section" not in study.bases:
+        return None
+    from ..io.schemas.section import section_from_file_data
+
+    data, source, where = study.bases["section"]
+    return section_from_file_data(data, source, Path(where) if where else None)
+
+
+__all__ = ["Study", "load_study", "study_section", "sweep"]

@@ -1,0 +1,111 @@
+"""The metrics of a design and how one design is evaluated: its machine, motion and rock built from their files
+(validated as files are), its cutting loads, dynamics and, with a section, its plan and coverage.
+
+=======================  ========  =====  ==================================================================
+metric                   unit      best   what
+=======================  ========  =====  ==================================================================
+``specific_energy``      MJ/m^3    low    cutting work / rock removed (:class:`~roadheader.cutting.loads.LoadsSummary`)
+``torque_mean``          N m       low    mean head torque against cutting over the cutting states
+``torque_peak``          N m       low    its peak
+``torque_fluctuation``   -         low    its std / mean over the cutting states
+``power_peak``           kW        low    peak cutting power
+``volume``               m^3       high   rock removed
+``peak_pick_force``      N         low    the largest force magnitude on any pick
+``peak_F_Y``             N         low    the largest |F_Y| (all lift cylinders; :mod:`~roadheader.dynamics`)
+``peak_p_Y``             MPa       low    the largest |p_Y| per cylinder (needs the cylinder bore)
+``peak_F_H``             N         low    the largest slew-rack |F_H|
+``peak_F_S``             N         low    the largest sleeve |F_S|
+``peak_T3``              N m       low    the largest head-drive |T3|
+``coverage``             -         high   fraction of the section the plan cuts (section studies)
+``cutting_time``         s         low    the plan's duration (section studies); else the time with a pick in rock
+=======================  ========  =====  ==================================================================
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Metric:
+    unit: str
+    lower_is_better: bool = True
+    dynamics: bool = False
+    section: bool = False
+
+
+METRICS = {
+    "specific_energy": Metric("MJ/m^3"), "torque_mean": Metric("N m"), "torque_peak": Metric("N m"),
+    "torque_fluctuation": Metric("-"), "power_peak": Metric("kW"), "volume": Metric("m^3", lower_is_better=False),
+    "peak_pick_force": Metric("N"), "peak_F_Y": Metric("N", dynamics=True), "peak_p_Y": Metric("MPa", dynamics=True),
+    "peak_F_H": Metric("N", dynamics=True), "peak_F_S": Metric("N", dynamics=True),
+    "peak_T3": Metric("N m", dynamics=True), "coverage": Metric("-", lower_is_better=False, section=True),
+    "cutting_time": Metric("s"),
+}
+_SUMMARY = {"specific_energy": "specific_energy", "torque_mean": "torque_mean", "torque_peak": "torque_peak",
+            "torque_fluctuation": "torque_fluctuation", "power_peak": "power_peak", "volume": "volume"}
+_PEAKS = {"peak_F_Y": "F_Y", "peak_p_Y": "p_Y", "peak_F_H": "F_H", "peak_F_S": "F_S", "peak_T3": "T3"}
+
+
+def needs_dynamics(metrics) -> bool:
+    return any(METRICS[m].dynamics for m in metrics)
+
+
+def build_design(files: dict):
+    """``(machine, scenario, rock)`` of a design from its files (``Study.files``), validated as files are (the
+    scenario is None in a section study): an error here makes the design *invalid*."""
+    from ..io.schemas.machine import machine_from_file_data
+    from ..io.schemas.rock import rock_from_file_data
+    from ..io.schemas.scenario import scenario_from_file_data
+
+    machine = machine_from_file_data(*files["machine"][:2])
+    rock = rock_from_file_data(*files["rock"][:2])
+    scenario = scenario_from_file_data(*files["scenario"][:2]) if "scenario" in files else None
+    return machine, scenario, rock
+
+
+def evaluate(metrics, machine, scenario, rock, section=None) -> tuple[dict[str, float], tuple[str, ...]]:
+    """The ``metrics`` of one built design (module table) and the run's warnings (e.g. that nothing was cut):
+    the scenario's, or in a ``section`` the plan's.  An error here makes the design *failed*."""
+    from ..cutting.loads import LoadsRun
+    from ..dynamics.inverse import from_kinematics
+
+    plan = None
+    if section is not None:
+        from ..cutting.plan import plan_section
+
+        plan = plan_section(machine, section)
+        scenario = plan.scenario
+    motion = scenario
+    out: dict[str, float] = {}
+    run = LoadsRun(machine, motion, rock)
+    peaks = {k: 0.0 for k in _PEAKS.values()}
+    cutting_time = 0.0
+    last = None
+    for chunk in run:
+        dt = np.diff(chunk.t, prepend=chunk.t[0] if last is None else last)
+        last = chunk.t[-1]
+        cutting_time += float(dt[chunk.n_cutting > 0].sum())
+        if needs_dynamics(metrics):
+            d = from_kinematics(machine, chunk.result, wrench=chunk.wrench)
+            for name in peaks:
+                v = np.abs(d[name])
+                peaks[name] = max(peaks[name], float(np.nanmax(v)) if np.isfinite(v).any() else np.nan)
+    s = run.summary
+    for m in metrics:
+        if m in _SUMMARY:
+            out[m] = float(getattr(s, _SUMMARY[m]))
+        elif m == "peak_pick_force":
+            out[m] = float(s.pick_F_peak.max())
+        elif m in _PEAKS:
+            out[m] = peaks[_PEAKS[m]]
+        elif m == "coverage":
+            from ..cutting.plan import plan_coverage
+
+            cut, _ = plan_coverage(machine, plan)
+            out[m] = float(cut.covered.area / cut.section.area)
+        elif m == "cutting_time":
+            out[m] = plan.duration if plan is not None else cutting_time
+    return out, s.warnings

@@ -1,0 +1,231 @@
+"""A design study: a base machine, motion and rock, the parameters varied, the metrics to compute; its designs,
+their ids, and each design's machine, motion and rock, built and validated as if it came from files.
+
+A parameter is a dotted key into the machine, scenario or rock file (``machine.cutting_head.lead``,
+``scenario.actuators.theta3.rate``, ``rock.ucs``, ``machine.geometry.r2[1]``).  Its values are a list, or a
+range ``{from, to, num}`` (``num`` evenly spaced values, ends included).  The designs are the full grid of
+the values (the first parameter varying slowest), or ``n`` draws of a Latin hypercube or of uniform random
+sampling (:mod:`scipy.stats.qmc`): a range is then drawn continuously between its ends, a list by index.
+
+A design's id is a hash of its canonical parameters and of the study's base files (16 hex digits): the same
+design of the same study has the same id on any machine, which is what lets a study resume.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import itertools
+import json
+import re
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..errors import InputError
+from .metrics import METRICS, needs_dynamics
+
+#: The files a parameter may point into.
+KINDS = ("machine", "scenario", "section", "rock")
+#: A key segment with a list index: ``name[3]``.
+_INDEXED = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)$")
+MAX_DESIGNS = 1_000_000
+
+
+def _canonical(x: Any) -> str:
+    return json.dumps(x, sort_keys=True, separators=(",", ":"), allow_nan=False, default=float)
+
+
+def _digest(x: Any, n: int = 16) -> str:
+    return hashlib.sha256(_canonical(x).encode()).hexdigest()[:n]
+
+
+@dataclass(frozen=True)
+class Range:
+    """``num`` values from ``start`` to ``stop`` (both included)."""
+
+    start: float
+    stop: float
+    num: int
+
+    def values(self) -> tuple[float, ...]:
+        return tuple(float(v) for v in np.linspace(self.start, self.stop, self.num))
+
+
+def _flatten(vary: dict, prefix: str = "") -> dict[str, Any]:
+    """Nested tables (unquoted dotted keys) to dotted keys; a table with ``from``, ``to``, ``num`` is a value."""
+    out = {}
+    for k, v in vary.items():
+        key = f"{prefix}.{k}" if prefix else str(k)
+        if isinstance(v, dict) and not ({"from", "to", "num"} & set(v)):
+            out.update(_flatten(v, key))
+        else:
+            out[key] = v
+    return out
+
+
+def _values(key: str, v: Any) -> tuple | Range:
+    if isinstance(v, Range):
+        return v
+    if isinstance(v, (list, tuple)):
+        if not v:
+            raise InputError(f"vary.{key}: an empty list; give the values to try", key=f"vary.{key}")
+        if not all(isinstance(x, (bool, int, float, str)) for x in v):
+            raise InputError(f"vary.{key}: values must be numbers, booleans or strings", key=f"vary.{key}")
+        return tuple(v)
+    if isinstance(v, dict):
+        if set(v) != {"from", "to", "num"}:
+            raise InputError(f"vary.{key}: a range is {{from, to, num}}; got {sorted(v)}", key=f"vary.{key}")
+        a, b, n = v["from"], v["to"], v["num"]
+        ok = all(isinstance(x, (int, float)) and not isinstance(x, bool) and np.isfinite(x) for x in (a, b))
+        if not ok or not isinstance(n, int) or isinstance(n, bool) or n < 1:
+            raise InputError(f"vary.{key}: from and to must be finite numbers and num an integer >= 1",
+                             key=f"vary.{key}")
+        return Range(float(a), float(b), n)
+    raise InputError(f"vary.{key}: give a list of values or {{from, to, num}}, not {type(v).__name__}",
+                     key=f"vary.{key}")
+
+
+def _segments(key: str) -> list[str | int]:
+    out: list[str | int] = []
+    for part in key.split("."):
+        m = _INDEXED.match(part)
+        if m is None:
+            raise InputError(f"vary.{key}: {part!r} is not a key (letters, digits, _ and [index])", key=f"vary.{key}")
+        out.append(m.group(1))
+        out += [int(i) for i in re.findall(r"\[(\d+)\]", m.group(2))]
+    return out
+
+
+def set_key(data: dict, key: str, value: Any) -> None:
+    """Set the dotted ``key`` (without its file prefix) in file ``data`` in place; the tables and lists on the
+    way must exist (the last key may be new: the file's schema then says whether it is one)."""
+    path = _segments(key)
+    node: Any = data
+    for k, step in enumerate(path[:-1]):
+        where = ".".join(map(str, path[:k + 1]))
+        try:
+            node = node[step]
+        except (KeyError, IndexError, TypeError):
+            raise InputError(f"{where}: no such table or list element in the base file", key=key) from None
+        if not isinstance(node, (dict, list)):
+            raise InputError(f"{where}: is a value, not a table or a list", key=key)
+    last = path[-1]
+    if isinstance(node, list) and (not isinstance(last, int) or last >= len(node)):
+        raise InputError(f"{key}: no such list element in the base file", key=key)
+    if isinstance(node, dict) and isinstance(last, int):
+        raise InputError(f"{key}: indexes a table", key=key)
+    node[last] = value
+
+
+@dataclass(frozen=True)
+class Study:
+    """A design study (module docstring).  ``bases``: per file kind (machine, scenario or section, rock) its
+    parsed data, source and directory; ``vary``: dotted key -> list of values or ``{from, to, num}``;
+    ``sample``: ``(method, n, seed)`` or None (the full grid); ``rank``: the metric of the printed table,
+    ``pareto``: two metrics, ``best``: rows of the table."""
+
+    name: str
+    bases: dict
+    metrics: tuple[str, ...]
+    vary: dict
+    sample: tuple[str, int, int] | None = None
+    rank: str | None = None
+    pareto: tuple[str, str] | None = None
+    best: int = 5
+    source: str = "(in memory)"
+    notes: tuple[str, ...] = field(default=())
+
+    def __post_init__(self):
+        unknown = [m for m in self.metrics if m not in METRICS]
+        if unknown:
+            raise InputError(f"unknown metric(s) {', '.join(unknown)}; valid: {', '.join(METRICS)}", key="metrics")
+        if len(set(self.metrics)) != len(self.metrics):
+            raise InputError("metrics: a metric is listed twice", key="metrics")
+        for k in (self.rank,) + tuple(self.pareto or ()):
+            if k is not None and k not in self.metrics:
+                raise InputError(f"report: {k!r} is not one of the study's metrics ({', '.join(self.metrics)})",
+                                 key="report")
+        if "section" not in self.bases and any(METRICS[m].section for m in self.metrics):
+            need = [m for m in self.metrics if METRICS[m].section]
+            raise InputError(f"metrics {', '.join(need)} need a section (section = ... instead of scenario)",
+                             key="metrics")
+        vary = {}
+        for key, v in _flatten(self.vary).items():
+            kind = key.split(".", 1)[0]
+            if kind not in self.bases or "." not in key:
+                valid = ", ".join(f"{k}.KEY" for k in self.bases if k != "section")
+                raise InputError(f"vary.{key}: a parameter is a dotted key into one of the files: {valid}",
+                                 key=f"vary.{key}")
+            if kind == "section":
+                raise InputError(f"vary.{key}: the section is the same for every design; vary the machine, the "
+                                 "scenario or the rock", key=f"vary.{key}")
+            _segments(key.split(".", 1)[1])
+            vary[key] = _values(key, v)
+        object.__setattr__(self, "vary", vary)
+        if needs_dynamics(self.metrics) and "dynamics" not in self.bases["machine"][0] \
+                and "bodies" not in self.bases["machine"][0]:
+            raise InputError(f"metrics {', '.join(m for m in self.metrics if METRICS[m].dynamics)} need the base "
+                             f"machine's mass properties ([bodies.*] in {self.bases['machine'][1]})", key="metrics")
+        if self.n_designs > MAX_DESIGNS:
+            raise InputError(f"{self.n_designs} designs; at most {MAX_DESIGNS} (use [sample] n = ...)", key="vary")
+
+    @property
+    def keys(self) -> tuple[str, ...]:
+        return tuple(self.vary)
+
+    @property
+    def n_designs(self) -> int:
+        if self.sample is not None:
+            return self.sample[1]
+        return int(np.prod([len(v.values()) if isinstance(v, Range) else len(v) for v in self.vary.values()]))
+
+    @property
+    def identity(self) -> str:
+        """A hash of everything that decides the study's table (not its name, notes or report)."""
+        return _digest({"bases": {k: v[0] for k, v in self.bases.items()}, "metrics": self.metrics,
+                        "vary": {k: (v.__dict__ if isinstance(v, Range) else list(v)) for k, v in self.vary.items()},
+                        "sample": self.sample}, 32)
+
+    def designs(self) -> list[dict[str, Any]]:
+        """Every design's parameters, dotted key -> value, in study order."""
+        if self.sample is None:
+            grids = [v.values() if isinstance(v, Range) else v for v in self.vary.values()]
+            return [dict(zip(self.keys, combo)) for combo in itertools.product(*grids)]
+        from scipy.stats import qmc
+
+        method, n, seed = self.sample
+        d = len(self.vary)
+        u = (qmc.LatinHypercube(d=d, seed=seed).random(n) if method == "latin-hypercube"
+             else np.random.default_rng(seed).random((n, d)))
+        out = []
+        for row in u:
+            design = {}
+            for x, (key, v) in zip(row, self.vary.items()):
+                if isinstance(v, Range):
+                    design[key] = float(v.start + x * (v.stop - v.start))
+                else:
+                    design[key] = v[min(int(x * len(v)), len(v) - 1)]
+            out.append(design)
+        return out
+
+    def design_id(self, params: dict[str, Any]) -> str:
+        """The design's id: a hash of its parameters and of the study's base files."""
+        return _digest({"bases": {k: v[0] for k, v in self.bases.items()}, "params": params})
+
+    def files(self, params: dict[str, Any]) -> dict[str, tuple[dict, str, str | None]]:
+        """The base files' data with the design's parameters set: per kind ``(data, source, directory)``; the
+        source says which design it is."""
+        out = {}
+        for kind, (data, source, where) in self.bases.items():
+            mine = {k.split(".", 1)[1]: v for k, v in params.items() if k.split(".", 1)[0] == kind}
+            if not mine:
+                out[kind] = (data, source, where)
+                continue
+            data = copy.deepcopy(data)
+            for key, value in mine.items():
+                set_key(data, key, value)
+            label = ", ".join(f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}" for k, v in mine.items())
+            out[kind] = (data, f"{source} with {label}", where)
+        return out

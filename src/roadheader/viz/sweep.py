@@ -1,0 +1,73 @@
+"""Figures of a design study: every metric against every varied parameter, and the Pareto front of two metrics.
+
+Plots read the study's table (a pandas DataFrame); they compute nothing but which designs are non-dominated.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+
+
+def pareto_mask(a: np.ndarray, b: np.ndarray, lower_a: bool = True, lower_b: bool = True) -> np.ndarray:
+    """The designs no other design beats in both ``a`` and ``b`` (each to be minimised when ``lower_*``):
+    ``(n,)`` bool."""
+    x, y = (a if lower_a else -a), (b if lower_b else -b)
+    keep = np.ones(x.size, dtype=bool)
+    for i in range(x.size):
+        better = (x <= x[i]) & (y <= y[i]) & ((x < x[i]) | (y < y[i]))
+        keep[i] = not better.any()
+    return keep
+
+
+def figure_sweep(table, keys, metrics, title: str = "") -> Figure:
+    """One panel per (metric, parameter): the designs that ran, as points."""
+    ok = table[table["status"] == "ok"]
+    fig = Figure(figsize=(3.2 * len(keys) + 1, 2.4 * len(metrics) + 1))
+    axes = np.atleast_2d(fig.subplots(len(metrics), len(keys), squeeze=False))
+    for r, m in enumerate(metrics):
+        for c, k in enumerate(keys):
+            ax = axes[r, c]
+            ax.scatter(ok[k], ok[m], s=12, alpha=0.7)
+            ax.grid(True, alpha=0.3)
+            if c == 0:
+                ax.set_ylabel(m, fontsize="small")
+            if r == len(metrics) - 1:
+                ax.set_xlabel(k, fontsize="small")
+    fig.suptitle(title or "metrics against parameters")
+    fig.tight_layout()
+    return fig
+
+
+def figure_pareto(table, a: str, b: str, lower_a: bool, lower_b: bool, label=None, title: str = "") -> Figure:
+    """Metric ``b`` against ``a`` for the designs that ran, the Pareto front drawn and labelled by design id."""
+    ok = table[table["status"] == "ok"]
+    x, y = ok[a].to_numpy(float), ok[b].to_numpy(float)
+    front = pareto_mask(x, y, lower_a, lower_b)
+    fig = Figure(figsize=(8, 6))
+    ax = fig.subplots()
+    ax.scatter(x[~front], y[~front], s=14, color="0.6", label="dominated")
+    order = np.argsort(x[front])
+    ax.plot(x[front][order], y[front][order], "o-", color="C3", label="Pareto front")
+    for xi, yi, name in zip(x[front], y[front], (ok["id"] if label is None else label(ok))[front]):
+        ax.annotate(str(name), (xi, yi), fontsize=6, xytext=(3, 3), textcoords="offset points")
+    ax.set_xlabel(f"{a} ({'lower' if lower_a else 'higher'} is better)")
+    ax.set_ylabel(f"{b} ({'lower' if lower_b else 'higher'} is better)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize="small")
+    ax.set_title(title or f"{b} against {a}")
+    fig.tight_layout()
+    return fig
+
+
+def save_sweep_figures(table, keys, metrics, pareto, directions, directory: str | Path, dpi: int = 110) -> list[Path]:
+    """``sweep.png`` and, with two ``pareto`` metrics, ``pareto.png``; returns the paths written."""
+    paths = [Path(directory) / "sweep.png"]
+    figure_sweep(table, keys, metrics).savefig(paths[0], dpi=dpi)
+    if pareto is not None and (table["status"] == "ok").any():
+        a, b = pareto
+        paths.append(Path(directory) / "pareto.png")
+        figure_pareto(table, a, b, directions[a], directions[b]).savefig(paths[-1], dpi=dpi)
+    return paths
