@@ -1,6 +1,5 @@
 """Inverse kinematics: forward(inverse(p)) = p, rate IK against finite differences, limit errors."""
 
-import dataclasses
 
 import numpy as np
 import pytest

@@ -1,6 +1,5 @@
 """The compiled kernel against the NumPy reference: 1e-12 relative on random geometries and states."""
 
-import dataclasses
 
 import numpy as np
 import pytest

@@ -1,6 +1,5 @@
 """The forward-kinematics API: shapes, frame conventions, slew forms, limits, row-level errors."""
 
-import dataclasses
 
 import numpy as np
 import pytest

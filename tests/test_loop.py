@@ -1,6 +1,5 @@
 """The lift-cylinder loop: MODEL.md check values, Newton vs closed form, branches, reachability, singularity."""
 
-import dataclasses
 
 import numpy as np
 import pytest

@@ -24,7 +24,7 @@ fraction of the states it cuts in (the lacing's load balance).
 from __future__ import annotations
 
 from collections.abc import Iterator, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -152,14 +152,11 @@ def pick_angles(head: np.ndarray, r1: np.ndarray) -> np.ndarray:
 
 
 @dataclass
-class LoadsChunk:
-    """One chunk of a run: times ``t`` ``(k,)`` s, the actuator ``states`` by name ``(k,)``, the per-state and
-    per-pick loads (module docstring), the pick forces as one ``wrench`` ``(k, 6)`` at O3 (force N, moment about
-    O3 N m, inertial), the head link ``head`` ``(k, 24)`` (kinematics kernel layout) and the kinematics
-    ``result`` of the chunk (of the head centre O3 as its one pick)."""
+class Loads:
+    """The loads of consecutive states (module docstring for the arrays and their units), and the pick forces as
+    one ``wrench`` ``(n, 6)`` at O3: the force (N) and its moment about O3 (N m), inertial."""
 
     t: np.ndarray
-    states: dict[str, np.ndarray]
     depth: np.ndarray
     Fc: np.ndarray
     Fn: np.ndarray
@@ -170,8 +167,17 @@ class LoadsChunk:
     dV: np.ndarray
     V: np.ndarray
     wrench: np.ndarray
-    head: np.ndarray
-    result: object
+
+
+@dataclass
+class LoadsChunk(Loads):
+    """One chunk of a run (:class:`Loads`), with the actuator ``states`` by name ``(k,)``, the head link
+    ``head`` ``(k, 24)`` (kinematics kernel layout) and the kinematics ``result`` of the chunk (of the head
+    centre O3 as its one pick)."""
+
+    states: dict[str, np.ndarray] = field(default_factory=dict)
+    head: np.ndarray | None = None
+    result: object = None
 
 
 @dataclass
@@ -350,33 +356,21 @@ class LoadsRun:
             dV = state[3]
             cumulative = V + np.cumsum(dV) * 1e-9
             V = float(cumulative[-1])
-            chunk = LoadsChunk(t, cols, depth, Fc, Fn, F, state[0], state[1], state[2].astype(np.int64), dV,
-                               cumulative, np.ascontiguousarray(state[4:10].T), head, res)
+            chunk = LoadsChunk(t, depth, Fc, Fn, F, state[0], state[1], state[2].astype(np.int64), dV, cumulative,
+                               np.ascontiguousarray(state[4:10].T), states=cols, head=head, result=res)
             totals.add(chunk, dt)
             yield chunk
         self.summary = totals.summary(m, pick_volume, s, self.source, self.rock)
 
 
 @dataclass
-class CuttingLoads:
-    """A whole run's loads in memory (module docstring for the arrays and their units; ``wrench`` ``(n, 6)``: the
-    pick forces as one force, N, and its moment about O3, N m, inertial), its ``summary`` and the rock
-    ``surface`` it left."""
+class CuttingLoads(Loads):
+    """A whole run's loads in memory (:class:`Loads`), with the ``pick_names``, the run's ``summary``, the rock
+    ``surface`` it left and the actuator ``states`` by name."""
 
-    pick_names: tuple[str, ...]
-    t: np.ndarray
-    depth: np.ndarray
-    Fc: np.ndarray
-    Fn: np.ndarray
-    F: np.ndarray
-    T3_cut: np.ndarray
-    P_cut: np.ndarray
-    n_cutting: np.ndarray
-    dV: np.ndarray
-    V: np.ndarray
-    wrench: np.ndarray
-    summary: LoadsSummary
-    surface: RockSurface
+    pick_names: tuple[str, ...] = ()
+    summary: LoadsSummary | None = None
+    surface: RockSurface | None = None
     states: dict[str, np.ndarray] = field(default_factory=dict)
 
 
@@ -396,8 +390,7 @@ def cutting_loads(machine: Machine, states: Scenario | Mapping[str, object], roc
                       f"the loads of {run.n_states} states x {machine.n_picks} picks in memory",
                       "stream them with LoadsRun (as 'roadheader loads' does)")
     parts = list(run)
-    cat = lambda k: np.concatenate([getattr(c, k) for c in parts])  # noqa: E731
+    arrays = {f.name: np.concatenate([getattr(c, f.name) for c in parts]) for f in fields(Loads)}
     states = {k: np.concatenate([np.broadcast_to(c.states[k], c.t.shape) for c in parts]) for k in parts[0].states}
-    return CuttingLoads(machine.pick_names, cat("t"), cat("depth"), cat("Fc"), cat("Fn"), cat("F"), cat("T3_cut"),
-                        cat("P_cut"), cat("n_cutting"), cat("dV"), cat("V"), cat("wrench"), run.summary, run.surface,
-                        states)
+    return CuttingLoads(**arrays, pick_names=machine.pick_names, summary=run.summary, surface=run.surface,
+                        states=states)

@@ -4,7 +4,6 @@ forces".  It reads the link motion computed by the kinematics; it computes none.
 
 from __future__ import annotations
 
-import numpy as np
 from matplotlib.figure import Figure
 
 from ..model.bodies import BODY_NAMES

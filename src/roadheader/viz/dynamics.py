@@ -13,6 +13,8 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
+from .plots import save_figure
+
 PARTS_STYLE = (("gravity", "C2"), ("inertia", "C1"), ("cutting", "C3"))
 FORCES = (("F_H", "slew rack F_H (kN)"), ("F_Y", "lift cylinders F_Y (kN)"), ("F_S", "sleeve F_S (kN)"),
           ("T3", "head drive T3 (kN m)"))
@@ -59,12 +61,6 @@ def figure_power(t: np.ndarray, c: Mapping[str, np.ndarray], title: str = "") ->
 def save_dynamics_figures(t: np.ndarray, columns: Mapping[str, np.ndarray], paths: Mapping[str, Path],
                           decimated: bool = False, dpi: int = 120) -> list[Path]:
     """The figures ``paths["forces"]`` and ``paths["power"]`` (PNG); returns the paths written."""
-    written = []
-    for name, draw in (("forces", figure_forces), ("power", figure_power)):
-        fig = draw(t, columns)
-        if decimated:
-            fig.text(0.01, 0.005, f"drawn from {t.size} of the run's states (the table has them all)", fontsize=7,
-                     color="0.4")
-        fig.savefig(paths[name], dpi=dpi, format="png")
-        written.append(Path(paths[name]))
-    return written
+    drawn = f"drawn from {t.size} of the run's states (the table has them all)" if decimated else None
+    return [save_figure(draw(t, columns), paths[name], dpi, drawn)
+            for name, draw in (("forces", figure_forces), ("power", figure_power))]

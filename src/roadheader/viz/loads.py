@@ -13,6 +13,8 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
+from .plots import save_figure
+
 #: Angle bins of the depth and force envelopes, deg.
 ENVELOPE_BIN = 2.0
 
@@ -138,12 +140,7 @@ def save_loads_figures(sample: LoadsSample, summary, surface, directory: str | P
                                           summary.pick_volume),
         "loads_face.png": figure_face(surface.z, surface.y, surface.depth()),
     }
-    paths = []
-    for name, fig in figures.items():
-        if sample.decimated and name in ("loads_torque_power.png", "loads_depth_force.png"):
-            fig.text(0.01, 0.005, f"drawn from {sample.t.size} of the run's states (the tables have them all)",
-                     fontsize=7, color="0.4")
-        path = Path(directory) / name
-        fig.savefig(path, dpi=dpi)
-        paths.append(path)
-    return paths
+    drawn = f"drawn from {sample.t.size} of the run's states (the tables have them all)" if sample.decimated else None
+    over_time = ("loads_torque_power.png", "loads_depth_force.png")
+    return [save_figure(fig, Path(directory) / name, dpi, drawn if name in over_time else None)
+            for name, fig in figures.items()]

@@ -204,16 +204,16 @@ def save_run_figures(t: np.ndarray, res: ForwardResult, directory: str | Path, d
 
     ``decimated``: the run was thinned for drawing; the figures say so.
     """
-    paths = []
-    for name, draw in RUN_FIGURES.items():
-        fig = draw(t, res)
-        if decimated:
-            fig.text(0.01, 0.005, f"drawn from {t.size} of the run's states (the results file has them all)",
-                     fontsize=7, color="0.4")
-        path = Path(directory) / name
-        fig.savefig(path, dpi=dpi)
-        paths.append(path)
-    return paths
+    drawn = f"drawn from {t.size} of the run's states (the results file has them all)" if decimated else None
+    return [save_figure(draw(t, res), Path(directory) / name, dpi, drawn) for name, draw in RUN_FIGURES.items()]
+
+
+def save_figure(fig: Figure, path: str | Path, dpi: int = 120, drawn: str | None = None) -> Path:
+    """Save ``fig`` as a PNG at ``path``; ``drawn`` is a footnote saying the figure shows a thinned run."""
+    if drawn:
+        fig.text(0.01, 0.005, drawn, fontsize=7, color="0.4")
+    fig.savefig(path, dpi=dpi, format="png")
+    return Path(path)
 
 
 def save_head_figures(machine: Machine, directory: str | Path, dpi: int = 120) -> list[Path]:
