@@ -111,6 +111,8 @@ def test_a_face_never_reached_warns(capsys, tmp_path, short_cycle):
     (["-s", "cutting-cycle", "--states", "x.csv"], ["one of --scenario or --states"]),
     ([], ["one of --scenario or --states"]),
     (["-s", "cutting-cycle", "--resolution", "nan"], ["resolution"]),
+    # a run long enough for the progress bar, failing on its input: one line all the same
+    (["-s", "cutting-cycle", "--resolution", "0.1"], ["resolution = 0.1 mm", "cells", "coarser"]),
 ])
 def test_loads_usage_errors(capsys, tmp_path, argv, parts):
     code, _, err = run(capsys, "loads", "-m", MACHINE, "-r", "sandstone-60", "-o", str(tmp_path / "o"), *argv)
@@ -200,3 +202,14 @@ def test_simulate_with_rock_and_dynamics(capsys, tmp_path, short_cycle):
     assert "specific energy" in text and "F_Y:" in text
     d = columns(out / "dynamics.csv")
     assert np.isfinite(d["p_Y"]).all() and (d["p_Y"] > 0).all()       # the boom is held up: cap side
+
+
+def test_dynamics_states_file_errors_name_the_file(capsys, tmp_path):
+    states = tmp_path / "s.csv"
+    states.write_text("l_Y,l_S\n1900,1500\n")
+    code, _, err = run(capsys, "dynamics", "-m", MACHINE, "--states", str(states), "-o", str(tmp_path / "d.csv"))
+    assert_clean_error(code, err, "s.csv", "theta1 or H")
+    code, _, err = run(capsys, "dynamics", "-m", MACHINE, "--states", str(states), "-r", "sandstone-60", "-o",
+                       str(tmp_path / "d.csv"))
+    assert_clean_error(code, err, "s.csv", "column(s) t")
+    assert not (tmp_path / "d.csv").exists()

@@ -79,6 +79,8 @@ def test_study_designs_and_ids(tmp_path):
     ("", "{from = 1.0, to = 2.0}", ["vary.machine.cutting_head.lead", "from, to, num"]),
     ('"head.lead" = [1.0]', "[1800.0]", ["vary.head.lead", "machine.KEY"]),
     ('metrics = ["coverage"]', "[1800.0]", ["coverage", "section"]),
+    ('"machine.cuting_head.lead" = [1.0]', "[1800.0]", ["vary.machine.cuting_head.lead", "no such table"]),
+    ('"machine.cutting_head.leed" = [1.0]', "[1800.0]", ["vary.machine.cutting_head.leed", "unknown key", "lead"]),
 ])
 def test_bad_study_files(capsys, tmp_path, extra, lead, parts):
     path = study_file(tmp_path, lead=lead)

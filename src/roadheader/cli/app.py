@@ -58,12 +58,23 @@ def warn_bad_rows(path: Path, bad, issues, what: str) -> None:
 
 @contextlib.contextmanager
 def progress(n: int, label: str, show: bool):
-    """A progress bar with ETA on stderr when ``show``; yields a function told of every n items done."""
+    """A progress bar with ETA on stderr when ``show``; yields a function told of every n items done.  The bar
+    appears with the first items done, so that a run that fails on its input prints its one error line only."""
     if not show:
         yield lambda k: None
         return
-    with click.progressbar(length=n, label=label, file=sys.stderr, show_eta=True, show_percent=True) as bar:
-        yield bar.update
+    bars = []
+
+    def update(k: int) -> None:
+        if not bars:
+            bars.append(click.progressbar(length=n, label=label, file=sys.stderr, show_eta=True, show_percent=True))
+            bars[0].__enter__()
+        bars[0].update(k)
+    try:
+        yield update
+    finally:
+        if bars:
+            bars[0].__exit__(None, None, None)
 
 
 def threads_used(requested: int) -> int:

@@ -154,6 +154,8 @@ def state_chunks(machine: Machine, source: StateSource, inputs: Inputs | None, s
             res = forward(centre_machine(machine), cols, solver=solver, threads=threads)
         except RowError as exc:
             raise exc.relocated(source.where(lo + exc.index), lo + exc.index) from None
+        except InputError as exc:
+            raise exc.located(f"{source.name}: ") from None
         given = inputs(lo, hi) if inputs is not None else {"t": t, **{k: np.broadcast_to(v, t.shape)
                                                                       for k, v in cols.items()}}
         yield lo, given, t, res

@@ -170,6 +170,25 @@ class Study:
                              f"machine's mass properties ([bodies.*] in {self.bases['machine'][1]})", key="metrics")
         if self.n_designs > MAX_DESIGNS:
             raise InputError(f"{self.n_designs} designs; at most {MAX_DESIGNS} (use [sample] n = ...)", key="vary")
+        for key, v in self.vary.items():
+            self._check_key(key, v.start if isinstance(v, Range) else v[0])
+
+    def _check_key(self, key: str, value: Any) -> None:
+        """A key that points nowhere, or that its file does not know, is the study's error (not every design's)."""
+        from .metrics import build_design
+
+        kind, rest = key.split(".", 1)
+        data, source, where = self.bases[kind]
+        data = copy.deepcopy(data)
+        try:
+            set_key(data, rest, value)
+        except InputError as exc:
+            raise InputError(str(exc), key=f"vary.{key}") from None
+        try:
+            build_design({**self.bases, kind: (data, source, where)})
+        except InputError as exc:
+            if "unknown key" in str(exc):
+                raise InputError(str(exc), key=f"vary.{key}") from None
 
     @property
     def keys(self) -> tuple[str, ...]:
