@@ -51,8 +51,7 @@ def dynamics_cmd(machine_spec: str, scenario_spec: str | None, states_path: Path
         table = read_table_csv(states_path, required=required, numeric=STATE_NAMES + ("t",), what="actuator states")
         for w in table.warnings:
             warn(w)
-        states = table_states(table) if rock is not None else {k: v for k, v in table.numeric.items()
-                                                              if k in STATE_NAMES or k == "t"}
+        states = table_states(table, need_t=rock is not None)
         inputs, name, n = table_inputs(table, fmt), str(states_path), table.n_rows
     else:
         states, inputs = load_scenario(scenario_spec), None

@@ -15,9 +15,9 @@ inertial frame).
 
 Per run (:class:`LoadsSummary`): the cutting energy ``E = sum P_cut dt`` (each state's power over the step
 that led to it, the step its rock was removed in), the volume removed, the specific energy ``E / V``
-(MJ/m^3), mean and peak torque and power over the *cutting states* (those with a pick in rock), the torque
-fluctuation coefficient ``std(T3_cut) / mean(T3_cut)`` over the cutting states, and per pick the mean depth
-and cutting force while it cuts, their peaks, the peak force magnitude, the volume it removed and the
+(MJ/m^3), the time with a pick in rock, mean and peak torque and power over the *cutting states* (those
+with a pick in rock), the torque fluctuation coefficient ``std(T3_cut) / mean(T3_cut)`` over the cutting
+states, and per pick the mean depth and cutting force while it cuts, their peaks, the peak force magnitude, the volume it removed and the
 fraction of the states it cuts in (the lacing's load balance).
 """
 
@@ -41,6 +41,12 @@ from .surface import DEFAULT_RESOLUTION, RockSurface
 
 #: States per chunk: bounds a chunk's pick arrays to about 30 MB per 100 picks.
 CHUNK_STATES = 4096
+
+
+def state_columns(t: np.ndarray, states: Mapping[str, object]) -> dict[str, np.ndarray]:
+    """``t`` and the actuator states of consecutive states as columns ``(k,)`` (scalars broadcast): the input
+    columns of the tables a run writes."""
+    return {"t": t, **{k: np.broadcast_to(v, t.shape) for k, v in states.items()}}
 
 
 class StateSource:
@@ -179,6 +185,10 @@ class LoadsChunk(Loads):
     head: np.ndarray | None = None
     result: object = None
 
+    def inputs(self) -> dict[str, np.ndarray]:
+        """``t`` and the actuator states as columns (:func:`state_columns`)."""
+        return state_columns(self.t, self.states)
+
 
 @dataclass
 class LoadsSummary:
@@ -189,6 +199,7 @@ class LoadsSummary:
     n_states: int
     duration: float
     cutting_states: int
+    cutting_time: float
     energy: float
     volume: float
     specific_energy: float
@@ -238,7 +249,7 @@ class _Totals:
 
     def __init__(self, p: int):
         self.n = self.cutting = 0
-        self.energy = self.volume = self.torque_sum = self.torque_sq = self.power_sum = 0.0
+        self.energy = self.volume = self.cutting_time = self.torque_sum = self.torque_sq = self.power_sum = 0.0
         self.torque_peak = self.power_peak = -np.inf
         self.t_torque = self.t_power = np.nan
         self.t_first = self.t_last = np.nan
@@ -254,6 +265,7 @@ class _Totals:
         self.volume += float(c.dV.sum()) * 1e-9
         cutting = c.n_cutting > 0
         self.cutting += int(cutting.sum())
+        self.cutting_time += float(dt[cutting].sum())
         T, P = c.T3_cut[cutting], c.P_cut[cutting]
         self.torque_sum += float(T.sum())
         self.torque_sq += float((T * T).sum())
@@ -286,6 +298,7 @@ class _Totals:
             per = np.where(self.count > 0, 1.0 / np.maximum(self.count, 1), 0.0)
         return LoadsSummary(
             pick_names=machine.pick_names, n_states=self.n, duration=self.t_last - self.t_first, cutting_states=k,
+            cutting_time=self.cutting_time,
             energy=self.energy, volume=self.volume,
             specific_energy=self.energy / 1e6 / self.volume if self.volume > 0 else 0.0,
             torque_mean=mean_t, torque_peak=max(self.torque_peak, 0.0), t_torque_peak=self.t_torque,
@@ -391,6 +404,7 @@ def cutting_loads(machine: Machine, states: Scenario | Mapping[str, object], roc
                       "stream them with LoadsRun (as 'roadheader loads' does)")
     parts = list(run)
     arrays = {f.name: np.concatenate([getattr(c, f.name) for c in parts]) for f in fields(Loads)}
-    states = {k: np.concatenate([np.broadcast_to(c.states[k], c.t.shape) for c in parts]) for k in parts[0].states}
+    columns = [c.inputs() for c in parts]
+    states = {k: np.concatenate([c[k] for c in columns]) for k in columns[0] if k != "t"}
     return CuttingLoads(**arrays, pick_names=machine.pick_names, summary=run.summary, surface=run.surface,
                         states=states)

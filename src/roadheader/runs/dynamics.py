@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pyarrow as pa
 
-from ..cutting.loads import LoadsChunk, StateSource
+from ..cutting.loads import StateSource, state_columns
 from ..cutting.rock import Rock
 from ..dynamics.inverse import OUTPUT_NAMES, dynamics_of, from_kinematics
 from ..errors import InputError, RowError
@@ -25,7 +25,7 @@ from ..io.tables import TableWriter, numeric_column, read_table
 from ..kinematics.forward import forward
 from ..model.machine import Machine, centre_machine
 from ..motion.scenario import Scenario
-from .outputs import require_finite
+from .outputs import EveryKth, require_finite
 
 #: The figures draw at most this many states (every k-th); the table keeps every state.
 PLOT_MAX_STATES = 4_000
@@ -70,7 +70,7 @@ class DynamicsWriter:
         self.machine, self.shown, self.where = machine, shown, where
         self.writer = TableWriter(path, fmt, shown=shown)
         self.peaks = {k: Peak(k) for k in PEAKS}
-        self.stride = max(1, -(-n_states // PLOT_MAX_STATES))
+        self.every = EveryKth(n_states, PLOT_MAX_STATES)
         self.sample: list[tuple[np.ndarray, dict[str, np.ndarray]]] = []
         self.seen = 0
         self.elapsed = 0.0
@@ -97,7 +97,7 @@ class DynamicsWriter:
                 peak.where = f"t = {t[k]:g} s" if t is not None else f"row {lo + k + 1}"
                 if name in SPLIT:
                     peak.parts = tuple(float(out[f"{name}_{part}"][k]) for part in PARTS)
-        k = np.arange((-lo) % self.stride, n, self.stride)
+        k = self.every.rows(n)
         if k.size:
             tk = t[k] if t is not None else (lo + k).astype(float)
             self.sample.append((tk, {name: v[k] for name, v in out.items()}))
@@ -111,7 +111,7 @@ class DynamicsWriter:
 
             t = np.concatenate([s[0] for s in self.sample])
             cols = {k: np.concatenate([s[1][k] for s in self.sample]) for k in OUTPUT_NAMES}
-            save_dynamics_figures(t, cols, figures, decimated=self.stride > 1)
+            save_dynamics_figures(t, cols, figures, decimated=self.every.thinned)
         return DynamicsReport(self.machine, self.seen, self.peaks, self.elapsed)
 
 
@@ -156,8 +156,7 @@ def state_chunks(machine: Machine, source: StateSource, inputs: Inputs | None, s
             raise exc.relocated(source.where(lo + exc.index), lo + exc.index) from None
         except InputError as exc:
             raise exc.located(f"{source.name}: ") from None
-        given = inputs(lo, hi) if inputs is not None else {"t": t, **{k: np.broadcast_to(v, t.shape)
-                                                                      for k, v in cols.items()}}
+        given = inputs(lo, hi) if inputs is not None else state_columns(t, cols)
         yield lo, given, t, res
 
 
@@ -188,7 +187,7 @@ def write_dynamics(path: Path, shown: str, machine: Machine, states: Scenario | 
             lo = 0
             for chunk in run:
                 n = chunk.t.size
-                dyn.add(inputs(lo, lo + n) if inputs is not None else chunk_inputs(chunk), chunk.t, chunk.result,
+                dyn.add(inputs(lo, lo + n) if inputs is not None else chunk.inputs(), chunk.t, chunk.result,
                         wrench=chunk.wrench)
                 lo += n
         else:
@@ -197,10 +196,6 @@ def write_dynamics(path: Path, shown: str, machine: Machine, states: Scenario | 
                 dyn.add(given, t if has_t else None, res, F)
     return dyn.finish(figures)
 
-
-def chunk_inputs(chunk: LoadsChunk) -> dict[str, np.ndarray]:
-    """A cutting chunk's input columns: ``t`` and the actuator states."""
-    return {"t": chunk.t, **{k: np.broadcast_to(v, chunk.t.shape) for k, v in chunk.states.items()}}
 
 
 def dynamics_lines(report: DynamicsReport) -> list[str]:
@@ -241,7 +236,7 @@ def write_costs(directory: Path, machine: Machine, scenario: Scenario, rock: Roc
         dyn = DynamicsWriter(directory / f"dynamics.{fmt}", fmt, f"dynamics.{fmt}", machine, scenario.n_states, where)
     with dyn.writer if dyn is not None else contextlib.nullcontext():
         if rock is not None:
-            consumer = None if dyn is None else (lambda c: dyn.add(chunk_inputs(c), c.t, c.result, wrench=c.wrench))
+            consumer = None if dyn is None else (lambda c: dyn.add(c.inputs(), c.t, c.result, wrench=c.wrench))
             report = write_loads(directory, machine, scenario, rock, fmt, figures=figures, threads=threads,
                                  solver=solver, consumer=consumer)
             costs.lines += loads_lines(report)

@@ -23,7 +23,7 @@ from ..io.tables import CsvTable, TableWriter, write_table
 from ..kinematics.forward import STATE_NAMES
 from ..model.machine import Machine
 from ..motion.scenario import Scenario
-from .outputs import pick_column, repeat_per_pick, require_finite
+from .outputs import EveryKth, pick_column, repeat_per_pick, require_finite
 
 #: The figures draw at most this many states (every k-th); the tables keep every state.
 PLOT_MAX_STATES = 4_000
@@ -52,17 +52,15 @@ class LoadsReport:
 
 
 class _Sample:
-    """Every ``stride``-th state of the run, for the figures."""
+    """The states of the run drawn in the figures (every k-th)."""
 
     def __init__(self, n_states: int, r1: np.ndarray):
-        self.stride = max(1, -(-n_states // PLOT_MAX_STATES))
-        self.r1, self.n_states = r1, n_states
+        self.every = EveryKth(n_states, PLOT_MAX_STATES)
+        self.r1 = r1
         self.parts: list[tuple] = []
-        self.seen = 0
 
     def add(self, c: LoadsChunk) -> None:
-        k = np.arange((-self.seen) % self.stride, c.t.size, self.stride)
-        self.seen += c.t.size
+        k = self.every.rows(c.t.size)
         if k.size:
             self.parts.append((c.t[k], c.T3_cut[k], c.P_cut[k], c.n_cutting[k], c.V[k], pick_angles(c.head[k], self.r1),
                                c.depth[k], c.Fc[k]))
@@ -71,7 +69,7 @@ class _Sample:
         from ..viz.loads import LoadsSample
 
         cat = [np.concatenate(a) for a in zip(*self.parts)]
-        return LoadsSample(*cat, decimated=self.stride > 1)
+        return LoadsSample(*cat, decimated=self.every.thinned)
 
 
 def table_inputs(table: CsvTable, fmt: str) -> Callable[[int, int], dict[str, object]]:
@@ -88,9 +86,10 @@ def table_inputs(table: CsvTable, fmt: str) -> Callable[[int, int], dict[str, ob
     return rows
 
 
-def table_states(table: CsvTable) -> dict[str, np.ndarray]:
-    """The state columns of a states file, with its ``t`` (s): the rock is cut in the order of t."""
-    if "t" not in table.numeric:
+def table_states(table: CsvTable, need_t: bool = True) -> dict[str, np.ndarray]:
+    """The state columns of a states file, with its ``t`` (s) -- which cutting needs: the rock is cut in the
+    order of t."""
+    if need_t and "t" not in table.numeric:
         raise InputError(f"{table.path}: no column 't' (s): a states file for loads carries the time of every "
                          "state, strictly increasing (the rock is cut in that order)", key="t")
     return {k: v for k, v in table.numeric.items() if k in STATE_NAMES or k == "t"}
@@ -126,8 +125,7 @@ def write_loads(directory: Path, machine: Machine, states: Scenario | Mapping[st
             if chunk is None:
                 break
             n = chunk.t.size
-            given = inputs(lo, lo + n) if inputs is not None else {
-                "t": chunk.t, **{k: np.broadcast_to(v, chunk.t.shape) for k, v in chunk.states.items()}}
+            given = inputs(lo, lo + n) if inputs is not None else chunk.inputs()
             head = {**given, "T3_cut": chunk.T3_cut, "P_cut": chunk.P_cut, "n_cutting": chunk.n_cutting,
                     "dV": chunk.dV, "V": chunk.V}
             where = lambda i, base=lo: run.source.where(base + i)  # noqa: E731

@@ -18,6 +18,24 @@ from ..model.machine import Machine
 from ..motion.simulation import RunSummary
 
 
+class EveryKth:
+    """Every k-th state of a run streamed in chunks, k the smallest that keeps at most ``most`` of its
+    ``n_states``: :meth:`rows` gives the indices, within the next chunk of ``n`` states, of those to keep."""
+
+    def __init__(self, n_states: int, most: int):
+        self.k = max(1, -(-n_states // most))
+        self.seen = 0
+
+    @property
+    def thinned(self) -> bool:
+        return self.k > 1
+
+    def rows(self, n: int) -> np.ndarray:
+        rows = np.arange((-self.seen) % self.k, n, self.k)
+        self.seen += n
+        return rows
+
+
 def pick_column(names: Sequence[str], n_states: int) -> pa.DictionaryArray:
     """The ``pick`` column of a state-major (state, pick) table: dictionary-encoded names."""
     indices = pa.array(np.tile(np.arange(len(names), dtype=np.int32), n_states))

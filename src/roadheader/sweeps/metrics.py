@@ -82,12 +82,7 @@ def evaluate(metrics, machine, scenario, rock, section=None) -> tuple[dict[str, 
     out: dict[str, float] = {}
     run = LoadsRun(machine, motion, rock)
     peaks = {k: 0.0 for k in _PEAKS.values()}
-    cutting_time = 0.0
-    last = None
     for chunk in run:
-        dt = np.diff(chunk.t, prepend=chunk.t[0] if last is None else last)
-        last = chunk.t[-1]
-        cutting_time += float(dt[chunk.n_cutting > 0].sum())
         if needs_dynamics(metrics):
             d = from_kinematics(machine, chunk.result, wrench=chunk.wrench)
             for name in peaks:
@@ -107,5 +102,5 @@ def evaluate(metrics, machine, scenario, rock, section=None) -> tuple[dict[str, 
             cut, _ = plan_coverage(machine, plan)
             out[m] = float(cut.covered.area / cut.section.area)
         elif m == "cutting_time":
-            out[m] = plan.duration if plan is not None else cutting_time
+            out[m] = plan.duration if plan is not None else s.cutting_time
     return out, s.warnings
