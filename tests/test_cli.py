@@ -384,11 +384,12 @@ def test_ik_unreachable_target(capsys, tmp_path):
 def test_coverage_and_plan_commands(capsys, tmp_path):
     code, out, err = run(capsys, "coverage", "-m", "transverse-72", "--section", "rect-4.5x3.5", "--out", str(tmp_path / "c"))
     assert code == 0, err
-    assert "covers 100.000%" in out
+    assert "reaches 100.000%" in out and "beyond the line (reach, not cut" in out and "over-cut" in out
+    assert "over-cuts" not in out                   # reach beyond the line is not an over-cut
     assert listing(tmp_path / "c") == ["coverage.csv", "coverage_face.png", "coverage_side.png"]
     code, out, err = run(capsys, "plan", "-m", "transverse-72", "--section", "rect-4.5x3.5", "--out", str(tmp_path / "p"))
     assert code == 0, err
-    assert "cutting time" in out and "bound by" in out
+    assert "cutting time" in out and "plain S-sweep" in out and "over-cut 0.0000 m^2" in out
     names = {p.name for p in (tmp_path / "p").iterdir()}
     assert {"setpoints.csv", "waypoints.csv", "results.csv", "plan_face.png", "coverage.csv"} <= names
     assert run(capsys, "fk", "-m", "transverse-72", "--states", str(tmp_path / "p" / "setpoints.csv"),

@@ -8,14 +8,17 @@ import pytest
 import shapely
 
 import roadheader as rh
-from roadheader.cutting.plan import plan_coverage, plan_section, sync_move
+from roadheader.cutting.fit import Fit, achievable
+from roadheader.cutting.plan import _worst_clearance, plan_areas, plan_section, sync_move
+from roadheader.cutting.section import Section, polygon, trapezoid
+from roadheader.cutting.timing import path_moves
 from roadheader.cutting.section import arch
 from roadheader.io.loaders import load_section
 from roadheader.io.schemas.machine import machine_from_file_data
 from roadheader.io.schemas.section import section_from_file_data
 from roadheader.model import Limits
 from roadheader.motion.simulation import actuator_states
-from roadheader.cutting.workspace import envelope, face_view, head_centre, outlines, section_coverage
+from roadheader.cutting.workspace import envelope, face_view, head_centre, outlines, section_coverage, tip_points
 
 LIMITED = rh.load_machine("transverse-72")
 
@@ -66,8 +69,8 @@ def test_workspace_needs_limits():
 
 def test_section_inside_the_envelope_is_fully_covered():
     cov = section_coverage(LIMITED, load_section("rect-4.5x3.5"))
-    assert cov.summary()["covered_fraction"] == pytest.approx(1.0, abs=1e-3)
-    assert cov.floor == pytest.approx(envelope(LIMITED).bounds[1])
+    assert cov.summary()["reached_fraction"] == pytest.approx(1.0, abs=1e-3)
+    assert cov.floor == pytest.approx(envelope(LIMITED, l_S=1700.0).bounds[1])   # where plan puts it
 
 
 def cylinder_machine():
@@ -112,47 +115,139 @@ def test_sync_move_respects_every_limit_and_binds_one():
     assert sync_move({"H": 0.0, "l_Y": 0.0}, limits).T == 0.0
 
 
-@pytest.fixture(scope="module")
-def rect_plan():
-    p = plan_section(LIMITED, load_section("rect-4.5x3.5"))
-    return p, plan_coverage(LIMITED, p)
+def test_outline_is_the_hull_of_the_tips_by_forward_kinematics():
+    """The closed-form outline (O3 + Ry(theta1) circles, pruned to the upper hull) against the hull of every
+    pick tip by the full chain over a turn of theta3, per head, at random poses: same polygon to 0.01 mm."""
+    rng = np.random.default_rng(3)
+    n, K = 4, 720
+    H, l_Y, l_S = rng.uniform(-1200, 1200, n), rng.uniform(1650, 2300, n), rng.uniform(1400, 2000, n)
+    closed = outlines(LIMITED, H, l_Y, l_S, samples=K)
+    res = rh.forward(LIMITED, {"H": np.repeat(H, K), "l_Y": np.repeat(l_Y, K), "l_S": np.repeat(l_S, K),
+                               "theta3": np.tile(np.linspace(0, 2 * np.pi, K, endpoint=False), n)})
+    tips = face_view(res.picks.position.reshape(n, K, LIMITED.n_picks, 3))
+    right = LIMITED.r1[:, 2] >= 0
+    for i in range(n):
+        chain = shapely.union(*(shapely.convex_hull(shapely.multipoints(tips[i][:, side].reshape(-1, 2)))
+                                for side in (right, ~right)))
+        assert closed[i].symmetric_difference(chain).area < 0.01 * chain.length
+        assert closed[i].covers(chain)                      # circumscribed
 
 
-def test_plan_passes_are_horizontal_and_within_the_limits(rect_plan):
-    plan, _ = rect_plan
+def test_clearance_sign_agrees_with_shapely_containment():
+    """The closed-form support test against shapely on fine outline polygons, at random face positions."""
+    sec = load_section("arch-5x4")
+    placed = sec.placed(-2339.0)
+    fit = Fit(LIMITED, placed, 1700.0)
+    rng = np.random.default_rng(5)
+    u, v = rng.uniform(-2500, 2500, 400), rng.uniform(-2339, 1700, 400)
+    c = fit.clearance(u, v)
+    ok = c > 0.05                                     # away from the tie, where polygons differ by < 0.01 mm
+    bad = c < -0.05
+    H, l_Y = fit.strokes(u, v)
+    reach = np.isfinite(H) & (c > -1e5) & (ok | bad)
+    shapes = outlines(LIMITED, H[reach], l_Y[reach], np.full(reach.sum(), 1700.0), samples=720)
+    inside = shapely.covers(placed, shapes)
+    limits_ok = (np.abs(H[reach]) <= 1200) & (l_Y[reach] >= 1650) & (l_Y[reach] <= 2300)
+    assert np.array_equal(ok[reach], inside & limits_ok)
+    assert ok.sum() > 20 and bad.sum() > 20
+
+
+def test_path_move_derivatives_and_limits():
+    """PathMove's rate and acceleration against central differences of its position (error falling as h^2),
+    and TOPP-RA's law within the limits."""
+    s = np.linspace(0, 3000, 301)
+    q = {"H": 500 * np.cos(np.pi * s / 3000), "l_Y": 1700 + 100 * np.sin(np.pi * s / 3000)}
+    limits = {"H": (37.5, 3.75), "l_Y": (5.0, 0.5)}
+    moves, T = path_moves(q, s, limits, t_start=2.0)
+    t = np.linspace(2.0 + 0.01 * T, 2.0 + 0.99 * T, 997)
+    for k, m in moves.items():
+        x, v, a = m.evaluate(t)
+        errors = []
+        for h in (1e-2, 5e-3):
+            xp, vp, _ = m.evaluate(t + h)
+            xm, vm, _ = m.evaluate(t - h)
+            errors.append(np.median(np.abs((xp - xm) / (2 * h) - v)))
+            assert np.median(np.abs((vp - vm) / (2 * h) - a)) < 1e-3 * limits[k][1]
+        assert errors[1] < errors[0] / 3                                        # O(h^2)
+        assert np.abs(v).max() <= limits[k][0] and np.abs(a).max() <= limits[k][1]
+        assert m.evaluate(np.array([0.0]))[0][0] == pytest.approx(q[k][0])
+        assert m.evaluate(np.array([T + 3.0]))[0][0] == pytest.approx(q[k][-1])
+        assert m.evaluate(np.array([T + 3.0]))[1][0] == 0.0
+
+
+SECTIONS = {
+    "rect-4.5x3.5": load_section("rect-4.5x3.5"),
+    "arch-5x4": load_section("arch-5x4"),
+    "segmental": Section("segmental", arch(5000.0, 2500.0, 1200.0)),
+    "trapezoid": Section("trapezoid", trapezoid(5000.0, 4000.0, 3500.0)),
+    "polygon": Section("polygon", polygon([[-2300, 0], [2300, 0], [2400, 2200], [1200, 3600], [-1200, 3600],
+                                           [-2400, 2200]])),
+}
+
+
+@pytest.fixture(scope="module", params=sorted(SECTIONS))
+def planned(request):
+    p = plan_section(LIMITED, SECTIONS[request.param])
+    return p, plan_areas(LIMITED, p)
+
+
+def test_plan_never_overcuts_and_cuts_the_achievable_area(planned):
+    plan, areas = planned
+    s = areas.summary()
+    assert _worst_clearance(plan) >= 0.0                   # at every time step of the run
+    assert s["overcut_m2"] < 1e-6                         # < 1 mm^2 of polygon round-off
+    assert s["cut_of_achievable"] >= 0.999
+    assert s["achievable_m2"] <= s["section_m2"]
+
+
+def test_plan_stays_within_the_limits_and_passes_are_level(planned):
+    plan, _ = planned
     s = plan.scenario
-    t = s.time_grid()
+    t = np.linspace(0, s.duration, 40001)
     act = actuator_states(s, t)
     o = plan.options
-    assert np.max(np.abs(act["H_dot"])) <= o.H.rate * (1 + 1e-9)
-    assert np.max(np.abs(act["H_ddot"])) <= o.H.accel * (1 + 1e-9)
-    assert np.max(np.abs(act["l_Y_dot"])) <= o.l_Y.rate * (1 + 1e-9)
+    assert np.max(np.abs(act["H_dot"])) <= o.H.rate and np.max(np.abs(act["H_ddot"])) <= o.H.accel
+    assert np.max(np.abs(act["l_Y_dot"])) <= o.l_Y.rate and np.max(np.abs(act["l_Y_ddot"])) <= o.l_Y.accel
     lim = LIMITED.limits
     assert lim.H[0] <= act["H"].min() and act["H"].max() <= lim.H[1]
     assert lim.l_Y[0] <= act["l_Y"].min() and act["l_Y"].max() <= lim.l_Y[1]
-    o3 = face_view(head_centre(LIMITED, act["H"], act["l_Y"], act["l_S"]))
-    passing = act["l_Y_dot"] == 0
-    for v in plan.waypoints[::2, 1]:  # while the lift holds, O3 stays on its pass's height
-        on = passing & (np.abs(o3[:, 1] - v) < 1.0)
-        assert on.any() and np.ptp(o3[on, 1]) < 1e-6
+    for leg in plan.legs:
+        if leg.kind == "pass":
+            assert np.ptp(leg.l_Y) < 1e-9                 # only the slew moves on a pass
     assert plan.duration == pytest.approx(s.duration)
 
 
-def test_plan_covers_the_section_without_cutting_beyond_it(rect_plan):
-    plan, (cut, full) = rect_plan
-    s = cut.summary()
-    assert s["covered_fraction"] > 0.98
-    assert s["overcut_m2"] < 0.002 * s["section_m2"]
-    assert full.summary()["covered_fraction"] == pytest.approx(1.0, abs=1e-3)
-    # the head outline fits the section at every waypoint
-    shapes = outlines(LIMITED, plan.H, plan.l_Y, np.full(len(plan.H), plan.l_S))
-    assert shapely.covers(cut.section.buffer(1e-3), shapes).all()
+def test_achievable_holds_every_pose_that_fits():
+    """Independent: random strokes within the limits, the fine outline polygons that fit (shapely), their
+    union inside the achievable area."""
+    sec = SECTIONS["rect-4.5x3.5"]
+    placed = sec.placed(-2339.0)
+    fit = Fit(LIMITED, placed, 1700.0)
+    area = achievable(fit)
+    rng = np.random.default_rng(11)
+    H, l_Y = rng.uniform(-1200, 1200, 3000), rng.uniform(1650, 2300, 3000)
+    shapes = outlines(LIMITED, H, l_Y, np.full(H.size, 1700.0), samples=720)
+    inside = shapely.covers(placed, shapes)
+    assert inside.sum() > 100
+    brute = shapely.union_all(shapes[inside])
+    assert brute.difference(area.buffer(0.05)).area < 1.0
+    assert area.area >= brute.area
 
 
-def test_plan_errors():
-    with pytest.raises(rh.InputError, match="does not fit inside the section"):
-        plan_section(LIMITED, section({"shape": "rectangle", "width": 1000.0, "height": 1000.0}))
-    with pytest.raises(rh.InputError, match="plan.l_S = 5000 mm is outside"):
-        plan_section(LIMITED, section({"shape": "rectangle", "width": 4500.0, "height": 3500.0}, plan={"l_S": 5000.0}))
-    with pytest.raises(rh.InputError, match=r"test.toml: plan.step: step = -1 is outside"):
-        plan_section(LIMITED, section({"shape": "rectangle", "width": 4500.0, "height": 3500.0}, plan={"step": -1.0}))
+def test_overcut_tolerance_lets_the_head_cross_by_that_much():
+    sec = SECTIONS["rect-4.5x3.5"]
+    tol = rh.PlanOptions(overcut_tolerance=20.0, finish=False) if hasattr(rh, "PlanOptions") else None
+    from roadheader.cutting.plan_options import PlanOptions
+    plan = plan_section(LIMITED, sec, PlanOptions(overcut_tolerance=20.0, finish=False))
+    strict = plan_section(LIMITED, sec, PlanOptions(finish=False))
+    assert _worst_clearance(plan) >= 0.0
+    assert plan.region.area > strict.region.area
+    worst = Fit(LIMITED, plan.section, plan.l_S)            # against the line itself
+    t = plan.scenario.time_grid()
+    act = actuator_states(plan.scenario, t)
+    o3 = face_view(head_centre(LIMITED, act["H"], act["l_Y"], act["l_S"]))
+    c = worst.clearance(o3[:, 0], o3[:, 1])
+    assert -20.0 <= c.min() < -10.0
+    del tol
+
+

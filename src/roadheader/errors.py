@@ -47,6 +47,10 @@ class ProfileError(InputError):
     """A motion profile is inconsistent or incomplete (e.g. an over-specified trapezoid that disagrees)."""
 
 
+class PlanError(InputError):
+    """A plan cannot keep its promises with these inputs (a run that would over-cut, a point out of reach)."""
+
+
 class SizeError(InputError):
     """A run, grid or table would be larger than this machine can hold or write in reasonable time."""
 

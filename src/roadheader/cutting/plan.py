@@ -1,25 +1,27 @@
-"""Cutting-path planning: the S-shaped sweep that cuts a design section, as actuator setpoints.
+"""Cutting-path planning: a sweep that cuts every part of a design section the head can reach without
+crossing the line, as actuator setpoints.
 
-The planner works in the face view (:mod:`~roadheader.workspace`):
+The planner works in the face view (:mod:`~roadheader.cutting.workspace`), on the region where O3 may go:
+where the head's clearance from the design line (:mod:`~roadheader.cutting.fit`: exact, the outline's
+support against the section's edges; the strokes within ``[limits]``) is at least ``standoff``, with the
+sleeve at ``l_S``.
 
-1. the region where the head centre O3 may go is the design outline shrunk by
-   ``margin`` and eroded by the head's outline (its convex hull at zero slew:
-   the widest it gets), intersected with where O3 can reach with the sleeve at
-   ``l_S`` -- the erosion is exact for convex sections (rectangle, arch,
-   trapezoid) and conservative otherwise;
-2. horizontal passes cross that region at heights ``step`` apart or less, from
-   the floor up (or the roof down), alternating direction (boustrophedon);
-3. each pass end is a waypoint, turned into actuator strokes in closed form
-   (:func:`~roadheader.ik.face_inverse`): on a pass only the slew moves (height
-   depends on theta2 and l_S alone), between passes only the lift cylinder;
-4. each move is the fastest rest-to-rest move that keeps every moving actuator
-   within its rate and acceleration limits, all actuators on one trapezoidal
-   time law (:func:`sync_move`), so the path between waypoints is the straight
-   line in actuator space.
+1. **S-sweep.**  Horizontal passes cross the region at heights ``step`` apart or less, from the floor up (or
+   the roof down), alternating direction; on a pass only the slew moves (height depends on theta2 and l_S).
+2. **Along the line between passes.**  From the end of a pass to the start of the next, O3 follows the
+   region's edge, so the head slides along the wall instead of cutting into it.
+3. **Contour finish** (``finish``).  Then O3 follows the parts of the region's edge that the sweep has not
+   traced -- the wall between the other pairs of passes, an arch's roof -- by the shortest walk along the
+   edge that takes them all in.
+4. **Blended moves.**  The path is cut only at its sharp corners (a turn of more than ``CORNER`` between
+   ``STEP`` mm samples); along each piece the actuators follow the time-optimal law within their rate and
+   acceleration limits (:mod:`~roadheader.cutting.timing`), passing through the samples without stopping.
 
-The plan's time is the sum of its moves (getting to the first waypoint is not
-counted); its cut is the area the head outline sweeps along the simulated
-path, compared with the design outline by :class:`~roadheader.workspace.Coverage`.
+The plan is checked on its own simulated run: the clearance at every time step of ``dt`` is at least
+``-overcut_tolerance`` (else the path is traced again with 4x the standoff, up to 3 times, then
+:class:`PlanError`).  :func:`plan_areas` gives the areas: section, achievable, cut, uncut, over-cut.
+:attr:`Plan.plain_duration` is the time the same passes take as a plain S-sweep, every waypoint a stop and
+the moves between passes on the lift alone (the planner before the finish and the blending).
 """
 
 from __future__ import annotations
@@ -28,22 +30,27 @@ from dataclasses import dataclass
 
 import numpy as np
 import shapely
+from shapely.ops import substring
 
-from ..errors import InputError, SizeError
-from ..kinematics.inverse import face_inverse
+from ..errors import InputError, PlanError, SizeError
 from ..model.machine import Machine
-from ..motion.profiles import ConstantRate, MoveSequence, Trapezoid
+from ..motion.profiles import ConstantRate, MoveSequence
 from ..motion.scenario import Scenario
 from ..motion.simulation import actuator_states
+from .fit import CUT_SAMPLES, Fit, achievable
 from .plan_options import PlanOptions
 from .section import Section
-from .workspace import (
-    Coverage, envelope, face_view, head_centre, head_centre_reach, outlines, require_limits, swept,
-)
-#: Candidate positions per pass in the scan for the pass ends (then as many / 8 around each end).
-PASS_SCAN = 801
-#: A head outline may touch the (shrunk) design outline within this, mm: round-off, not over-cut.
-FIT_TOLERANCE = 1e-6
+from .timing import path_moves
+from .workspace import face_view, head_centre, plan_sleeve, section_floor, swept
+
+#: Path samples along the face view, mm: the time law passes through them.
+STEP = 10.0
+#: A turn between samples above this (rad) is a corner: the actuators stop there.
+CORNER = np.radians(3.0)
+#: Path samples closer than this are one, mm (the tracing and its bisection leave such near-repeats).
+MIN_GAP = 1e-3
+#: A sample of the region's edge within this of the path so far counts as traced, mm.
+TRACED = 1.0
 #: The most head outlines one swept cut is made of.
 MAX_OUTLINES = 200_000
 #: Shape fractions t_accel / T tried by sync_move.
@@ -82,153 +89,302 @@ def sync_move(strokes: dict[str, float], limits: dict[str, tuple[float, float]])
 
 
 @dataclass(frozen=True)
-class Plan:
-    """A planned sweep.  ``waypoints`` ``(n, 2)`` face-view (u, v) mm of O3; ``H``, ``l_Y`` ``(n,)`` mm at them;
-    ``moves`` between consecutive waypoints; ``scenario`` the setpoints as a runnable scenario; ``allowed``
-    the region O3 was kept in; ``section`` the placed design outline; ``floor`` (mm)."""
+class Leg:
+    """One piece of the path, rest to rest: ``kind`` ("pass", "along", "finish"), O3's face-view ``points``
+    ``(n, 2)`` mm, the strokes ``H``, ``l_Y`` ``(n,)`` mm there, its start time ``t`` and duration ``T`` (s)."""
 
-    waypoints: np.ndarray
+    kind: str
+    points: np.ndarray
     H: np.ndarray
     l_Y: np.ndarray
+    t: float
+    T: float
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A planned cut: its ``legs`` in order; ``scenario`` the setpoints as a runnable scenario; ``region``
+    where O3 was kept (face view); ``fit`` the head against the placed design outline; ``section`` that
+    outline; ``floor`` (mm); ``plain_duration`` (s) the same passes as a plain S-sweep; ``standoff`` (mm)
+    the clearance the path was traced at."""
+
+    legs: tuple[Leg, ...]
     l_S: float
-    moves: tuple[Move, ...]
     scenario: Scenario
-    allowed: object
+    region: object
+    fit: Fit
     section: object
     floor: float
     options: PlanOptions
+    plain_duration: float
+    standoff: float
     heading: float = 0.0
 
     @property
     def duration(self) -> float:
-        return float(sum(m.T for m in self.moves))
+        return self.legs[-1].t + self.legs[-1].T
 
-    def binding(self) -> dict[str, float]:
-        """Seconds of the plan bounded by each ``actuator limit`` (e.g. ``"H rate"``)."""
-        out: dict[str, float] = {}
-        for m in self.moves:
-            key = f"{m.actuator} {m.limit}"
-            out[key] = out.get(key, 0.0) + m.T
-        return dict(sorted(out.items(), key=lambda kv: -kv[1]))
+    @property
+    def passes(self) -> int:
+        return sum(leg.kind == "pass" for leg in self.legs)
+
+    @property
+    def waypoints(self) -> np.ndarray:
+        """``(n, 2)`` face-view O3 where the actuators stop (each leg's start, and the last end), mm."""
+        return np.array([leg.points[0] for leg in self.legs] + [self.legs[-1].points[-1]])
+
+    def time_by_kind(self) -> dict[str, float]:
+        """Seconds spent on passes, moves along the line between them, and the finish."""
+        out = {k: 0.0 for k in ("pass", "along", "finish")}
+        for leg in self.legs:
+            out[leg.kind] += leg.T
+        return out
 
 
 def plan_section(machine: Machine, section: Section, options: PlanOptions | None = None) -> Plan:
-    """Plan the sweep of ``section`` (see the module docstring); :class:`InputError` if nothing fits."""
+    """Plan the cut of ``section`` (see the module docstring); :class:`InputError` if the head fits nowhere."""
     if not isinstance(machine, Machine) or not isinstance(section, Section):
         raise InputError("plan_section needs a Machine and a Section", key="machine")
     options = options or section.options
-    slew, lift, sleeve = require_limits(machine, "planning")
-    l_S = options.l_S if options.l_S is not None else (sleeve[0] + sleeve[1]) / 2
-    if not sleeve[0] <= l_S <= sleeve[1]:
-        raise InputError(f"{section.source}: plan.l_S = {l_S:g} mm is outside limits.l_S = [{sleeve[0]:g}, {sleeve[1]:g}]")
-    h = section.heading
-    # Default floor: the lowest point the head reaches with the sleeve where the plan holds it.
-    floor = section.floor if section.floor is not None else envelope(machine, heading=h, l_S=l_S).bounds[1]
+    l_S = plan_sleeve(machine, options, section.source)
+    floor = section_floor(machine, section)
     placed = section.placed(floor)
-    mid = np.array([(lift[0] + lift[1]) / 2])
-    o3 = face_view(head_centre(machine, [0.0], mid, [l_S]), h)[0]
-    head = shapely.convex_hull(outlines(machine, [0.0], mid, [l_S], heading=h)[0])
-    shape = shapely.affinity.translate(head, -o3[0], -o3[1])
     inner = placed.buffer(-options.margin) if options.margin > 0 else placed
-    allowed = inner
-    for k in shapely.get_coordinates(shape):
-        allowed = allowed.intersection(shapely.affinity.translate(inner, -k[0], -k[1]))
-    allowed = allowed.intersection(head_centre_reach(machine, heading=h, l_S=l_S))
-    if allowed.is_empty:
-        raise InputError(f"{section.source}: the head does not fit inside the section (margin {options.margin:g} mm) "
-                         f"anywhere it can reach; the head outline is {_size(shape)} mm")
-    step = options.step if options.step is not None else 0.8 * (shape.bounds[3] - shape.bounds[1])
-    lo, hi = allowed.bounds[1], allowed.bounds[3]
+    if inner.is_empty:
+        raise InputError(f"{section.source}: plan.margin = {options.margin:g} mm leaves nothing of the section")
+    fit = Fit(machine, inner, l_S, section.heading, options.overcut_tolerance)
+    standoff = options.standoff
+    for _ in range(3):
+        plan = _plan_at(machine, section, options, fit, placed, floor, standoff)
+        if _worst_clearance(plan) >= 0:
+            return plan
+        standoff *= 4
+    raise PlanError(f"{section.source}: the planned run's head outline crosses the line by more than "
+                    f"plan.overcut_tolerance = {options.overcut_tolerance:g} mm even at a standoff of "
+                    f"{standoff / 4:g} mm; give a smaller plan.dt or a larger overcut_tolerance")
+
+
+def _plan_at(machine, section, options, fit, placed, floor, standoff) -> Plan:
+    region = fit.region(standoff)
+    if region.is_empty:
+        raise InputError(f"{section.source}: the head does not fit inside the section (margin "
+                         f"{options.margin:g} mm) anywhere it can reach")
+    area = max(shapely.get_parts(region), key=lambda g: g.area)
+    ring = shapely.LinearRing(shapely.orient_polygons(area).exterior.coords)
+    height = 2 * fit.support_height()
+    step = options.step if options.step is not None else 0.8 * height
+    lo, hi = area.bounds[1], area.bounds[3]
     n_pass = int(np.ceil((hi - lo) / step)) + 1 if hi > lo else 1
     levels = np.linspace(lo + 1e-6, hi - 1e-6, n_pass) if n_pass > 1 else np.array([(lo + hi) / 2])
     if options.start == "roof":
         levels = levels[::-1]
-    tolerant = inner.buffer(FIT_TOLERANCE)
-    points = []
+    pieces: list[tuple[str, np.ndarray]] = []
     for v in levels:
-        ends = _pass_ends(machine, tolerant, allowed, v, l_S, h, slew, lift)
-        if ends is None:
+        cut = area.intersection(shapely.LineString([(area.bounds[0] - 1, v), (area.bounds[2] + 1, v)]))
+        lines = [g for g in shapely.get_parts(cut) if g.geom_type == "LineString" and g.length > 0]
+        if not lines:
             continue
-        ends = ends if len(points) // 2 % 2 == 0 else ends[::-1]
-        points += [(ends[0], v), (ends[1], v)]
-    if not points:
+        ends = sorted(np.asarray(max(lines, key=lambda g: g.length).coords)[[0, -1]].tolist())
+        if sum(k == "pass" for k, _ in pieces) % 2:
+            ends = ends[::-1]
+        if pieces:
+            pieces.append(("along", _along(ring, pieces[-1][1][-1], ends[0])))
+        pieces.append(("pass", np.array(ends)))
+    if not pieces:
         raise InputError(f"{section.source}: no pass fits inside the section with margin {options.margin:g} mm")
-    waypoints = np.array(points)
-    theta1, theta2, l_Y = face_inverse(machine, waypoints[:, 0], waypoints[:, 1], l_S, heading=h)
-    H = theta1 * machine.geometry.pinion_radius
+    if options.finish:
+        finish = _finish(ring, pieces)
+        if finish is not None:
+            pieces.append(("finish", finish))
+    legs, t = [], 0.0
     limits = {"H": (options.H.rate, options.H.accel), "l_Y": (options.l_Y.rate, options.l_Y.accel)}
-    moves, t = [], 0.0
-    tracks = {"H": [], "l_Y": []}
-    for i in range(len(waypoints) - 1):
-        strokes = {"H": H[i + 1] - H[i], "l_Y": l_Y[i + 1] - l_Y[i]}
-        move = sync_move(strokes, limits)
-        moves.append(move)
-        if move.T > 0:
-            f = move.fraction
-            for k, start in (("H", H[i]), ("l_Y", l_Y[i])):
-                accel = strokes[k] / (f * (1 - f) * move.T**2)
-                tracks[k].append(Trapezoid(start, accel, f * move.T, (1 - 2 * f) * move.T, f * move.T, t))
-        t += move.T
-    profiles = {k: MoveSequence(tuple(v)) if v else ConstantRate(start=float(first))
-                for (k, v), first in zip(tracks.items(), (H[0], l_Y[0]))}
+    for kind, points in pieces:
+        for part in _split_at_corners(points):
+            if legs:
+                part[0] = legs[-1][0].points[-1]          # each leg starts where the last one stopped
+            H, l_Y = fit.strokes(part[:, 0], part[:, 1])
+            if not (np.isfinite(H).all() and np.isfinite(l_Y).all()):
+                raise PlanError(f"{section.source}: a planned point is out of reach (the inverse failed)")
+            s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(part, axis=0).T))])
+            moves, T = path_moves({"H": H, "l_Y": l_Y}, s, limits, t)
+            legs.append((Leg(kind, part, H, l_Y, t, T), moves))
+            t += T
+    profiles = {k: MoveSequence(tuple(m[k] for _, m in legs)) for k in ("H", "l_Y")}
     scenario = Scenario(f"plan {section.name}", max(t, options.dt), options.dt,
-                        {**profiles, "l_S": ConstantRate(start=l_S), "theta3": ConstantRate(rate=options.omega3)},
+                        {**profiles, "l_S": ConstantRate(start=fit.l_S), "theta3": ConstantRate(rate=options.omega3)},
                         source=f"plan of {section.source}")
-    return Plan(waypoints, H, l_Y, l_S, tuple(moves), scenario, allowed, placed, floor, options, h)
+    passes = [p for k, p in pieces if k == "pass"]
+    return Plan(tuple(leg for leg, _ in legs), fit.l_S, scenario, region, fit, placed, floor, options,
+                _plain_duration(fit, passes, limits), standoff, section.heading)
 
 
-def _fits(machine: Machine, region, u, v, l_S, heading, slew, lift) -> np.ndarray:
-    """Which face positions (u, v) of O3 (arrays) have the whole head outline inside ``region`` and every
-    stroke within its limits."""
-    theta1, theta2, l_Y = face_inverse(machine, u, v, l_S, heading=heading)
-    H = theta1 * machine.geometry.pinion_radius
-    ok = np.isfinite(H) & (H >= slew[0]) & (H <= slew[1]) & (l_Y >= lift[0]) & (l_Y <= lift[1])
-    if ok.any():
-        shapes = outlines(machine, H[ok], l_Y[ok], np.full(ok.sum(), l_S), heading=heading)
-        ok[np.flatnonzero(ok)] = shapely.covers(region, shapes)
-    return ok
+def _along(ring: shapely.LinearRing, a, b) -> np.ndarray:
+    """Points along ``ring`` from ``a`` to ``b`` (both on it) the shorter way, ``(n, 2)``."""
+    L = ring.length
+    da, db = ring.project(shapely.Point(a)), ring.project(shapely.Point(b))
+    forward = (db - da) % L
+    if forward <= L - forward:
+        return _arc(ring, da, forward)
+    return _arc(ring, db, L - forward)[::-1]
 
 
-def _pass_ends(machine: Machine, region, allowed, v, l_S, heading, slew, lift):
-    """The extreme lateral positions of O3 on the pass at height ``v`` (mm) where the head still fits:
-    a coarse scan over the allowed region's width, then a fine one around each end."""
-    lo, hi = allowed.bounds[0] - 500.0, allowed.bounds[2] + 500.0
-    u = np.linspace(lo, hi, PASS_SCAN)
-    ok = _fits(machine, region, u, np.full_like(u, v), l_S, heading, slew, lift)
-    if not ok.any():
+def _arc(ring: shapely.LinearRing, start: float, length: float) -> np.ndarray:
+    """Points of ``ring`` from arc length ``start`` on for ``length`` (wrapping round), ``(n, 2)``."""
+    L = ring.length
+    end = start + length
+    if end <= L:
+        return np.asarray(substring(ring, start, end).coords)
+    return np.concatenate([np.asarray(substring(ring, start, L).coords),
+                           np.asarray(substring(ring, 0.0, end - L).coords)[1:]])
+
+
+def _finish(ring: shapely.LinearRing, pieces) -> np.ndarray | None:
+    """The shortest walk along ``ring`` from the path's end that takes in every part of it the path has not
+    traced (``(n, 2)`` points), or None when nothing is left."""
+    L = ring.length
+    n = max(int(np.ceil(L / STEP)), 8)
+    s = np.arange(n) * (L / n)
+    samples = shapely.line_interpolate_point(ring, s)
+    path = shapely.MultiLineString([shapely.LineString(p) for _, p in pieces if len(p) > 1])
+    open_ = shapely.distance(samples, path) > TRACED
+    if not open_.any():
         return None
-    runs = np.split(np.arange(u.size), np.flatnonzero(np.diff(ok.astype(int))) + 1)
-    run = max((r for r in runs if ok[r[0]]), key=len)
-    ends = []
-    for inside, outside in ((run[0], run[0] - 1), (run[-1], run[-1] + 1)):
-        if outside < 0 or outside >= u.size:
-            ends.append(u[inside])
-            continue
-        fine = np.linspace(u[inside], u[outside], PASS_SCAN // 8)
-        fit = _fits(machine, region, fine, np.full_like(fine, v), l_S, heading, slew, lift)
-        ends.append(fine[np.flatnonzero(fit)[-1]] if fit[0] else u[inside])
-    return sorted(ends)
+    here = ring.project(shapely.Point(pieces[-1][1][-1]))
+    # Walk one way round, or go one way and come back: each choice leaves out one traced gap of the ring.
+    idx = np.flatnonzero(open_)
+    first, last = s[idx[0]], s[idx[-1]]
+    gaps = [(s[i], s[j]) for i, j in zip(idx[:-1], idx[1:]) if j > i + 1] + [(last, first + L)]
+    best = None
+    for g0, g1 in gaps:                   # the walk covers [g1, g0 + L] (mod L): from g1 round to g0
+        a, b = g1 % L, (g0 - g1) % L      # arc start and length
+        to_a, to_b = (a - here) % L, (here - (a + b)) % L
+        to_a, to_b = min(to_a, L - to_a), min(to_b, L - to_b)
+        for cost, order in ((to_a + b, "ab"), (to_b + b, "ba")):
+            if best is None or cost < best[0]:
+                best = (cost, a, b, order)
+    _, a, b, order = best
+    arc = _arc(ring, a, b)
+    if order == "ba":
+        arc = arc[::-1]
+    lead = _along(ring, pieces[-1][1][-1], arc[0])
+    return np.concatenate([lead, arc[1:]]) if len(lead) > 1 else arc
 
 
-def _size(shape) -> str:
-    b = shape.bounds
-    return f"{b[2] - b[0]:.0f} x {b[3] - b[1]:.0f}"
+def _split_at_corners(points: np.ndarray) -> list[np.ndarray]:
+    """``points`` resampled at most STEP mm apart and cut where the path turns by more than CORNER."""
+    line = shapely.segmentize(shapely.LineString(points), STEP)
+    p = np.asarray(line.coords)
+    keep = np.concatenate([[True], np.hypot(*np.diff(p, axis=0).T) > MIN_GAP])
+    last = p[-1]
+    p = p[keep]
+    p[-1] = last                                      # the path ends where it was asked to
+    if len(p) < 2:
+        return []
+    d = np.diff(p, axis=0)
+    heading = np.arctan2(d[:, 1], d[:, 0])
+    turn = np.abs(np.angle(np.exp(1j * np.diff(heading))))
+    cuts = np.flatnonzero(turn > CORNER) + 1
+    bounds = np.concatenate([[0], cuts, [len(p) - 1]])
+    return [p[a:b + 1] for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
 
 
-def swept_cut(machine: Machine, plan: Plan):
-    """The face-view area the head sweeps along the plan, from outlines every ``options.sample`` s."""
+def _plain_duration(fit: Fit, passes: list[np.ndarray], limits) -> float:
+    """Seconds the passes take as a plain S-sweep: each a rest-to-rest move of the slew, and between passes a
+    rest-to-rest move of the lift (:func:`sync_move`)."""
+    ends = np.concatenate(passes)
+    H, l_Y = fit.strokes(ends[:, 0], ends[:, 1])
+    return float(sum(sync_move({"H": H[i + 1] - H[i], "l_Y": l_Y[i + 1] - l_Y[i]}, limits).T
+                     for i in range(len(ends) - 1)))
+
+
+def _worst_clearance(plan: Plan) -> float:
+    """The smallest clearance of the head (mm, >= -tolerance means no over-cut beyond it) over the plan's run
+    at every ``dt`` and at every stop."""
+    s = plan.scenario
+    t = np.union1d(s.time_grid(), [leg.t for leg in plan.legs] + [plan.duration])
+    act = actuator_states(s, t)
+    o3 = face_view(head_centre(plan.fit.machine, act["H"], act["l_Y"], act["l_S"]), plan.heading)
+    return float(np.min(plan.fit.clearance(o3[:, 0], o3[:, 1])) + plan.fit.tolerance)
+
+
+def swept_cut(machine: Machine, plan: Plan, samples: int = CUT_SAMPLES):
+    """The face-view area the head sweeps along the plan, from outlines every ``options.sample`` s and at
+    every stop (``samples`` points per tip circle)."""
     s = plan.scenario
     count = s.duration / plan.options.sample
     if count > MAX_OUTLINES:
         raise SizeError(f"plan.sample = {plan.options.sample:g} s over {s.duration:.4g} s makes {count:.3g} head "
                         f"outlines; at most {MAX_OUTLINES} (give a larger sample)", key="sample")
-    t = np.append(np.arange(0.0, s.duration, plan.options.sample), s.duration)
+    t = np.union1d(np.arange(0.0, s.duration, plan.options.sample), [leg.t for leg in plan.legs] + [s.duration])
     act = actuator_states(s, t)
-    return swept(machine, act["H"], act["l_Y"], act["l_S"], heading=plan.heading)
+    return swept(machine, act["H"], act["l_Y"], act["l_S"], heading=plan.heading, samples=samples)
 
 
-def plan_coverage(machine: Machine, plan: Plan) -> tuple[Coverage, Coverage]:
-    """(what the plan cuts, what the full envelope could cut) against the design section."""
-    cut = swept_cut(machine, plan)
-    env = envelope(machine, heading=plan.heading)
-    return Coverage(plan.section, cut, plan.floor), Coverage(plan.section, env, plan.floor)
+@dataclass(frozen=True)
+class PlanAreas:
+    """What a plan cuts of its section, face view (shapely geometries, mm; areas mm^2): ``section`` the
+    placed design outline, ``achievable`` what the head can cut of it at the plan's sleeve stroke without
+    over-cut, ``cut`` what the planned run sweeps; ``uncut = achievable - cut``,
+    ``overcut = cut - section`` beyond the tolerance; ``remainder = section - achievable`` (out of reach
+    without over-cut)."""
+
+    section: object
+    achievable: object
+    cut: object
+    tolerance: float
+    duration: float
+    plain_duration: float
+
+    @property
+    def uncut(self):
+        return self.achievable.difference(self.cut)
+
+    @property
+    def overcut(self):
+        return self.cut.difference(self.section.buffer(self.tolerance) if self.tolerance else self.section)
+
+    @property
+    def remainder(self):
+        return self.section.difference(self.achievable)
+
+    def remainder_parts(self, min_area: float = 100.0) -> list[tuple[str, float, tuple[float, float]]]:
+        """The pieces of the remainder of at least ``min_area`` mm^2, largest first: (where, area mm^2,
+        centroid (u, v) mm): "corner" for a small piece at a corner of the design outline (a turn of more than
+        20 deg), else the part of the line it lies along ("floor", "roof", "left wall", "right wall")."""
+        ring = np.asarray(self.section.exterior.coords)[:-1]
+        d0, d1 = ring - np.roll(ring, 1, axis=0), np.roll(ring, -1, axis=0) - ring
+        turn = np.abs(np.angle(np.exp(1j * (np.arctan2(d1[:, 1], d1[:, 0]) - np.arctan2(d0[:, 1], d0[:, 0])))))
+        corners = shapely.buffer(shapely.points(ring[turn > np.radians(20)]), 1.0)
+        x0, y0, x1, y1 = self.section.bounds
+        out = []
+        for g in shapely.get_parts(self.remainder):
+            if g.area < min_area:
+                continue
+            b, (cu, cv) = g.bounds, np.asarray(g.centroid.coords)[0]
+            small = max(b[2] - b[0], b[3] - b[1]) < (x1 - x0) / 4
+            if small and len(corners) and shapely.intersects(g, corners).any():
+                where = "corner"
+            elif cv < y0 + (y1 - y0) / 4:
+                where = "floor"
+            elif cv > y1 - (y1 - y0) / 4:
+                where = "roof"
+            else:
+                where = "right wall" if cu > (x0 + x1) / 2 else "left wall"
+            out.append((where, g.area, (float(cu), float(cv))))
+        return sorted(out, key=lambda x: -x[1])
+
+    def summary(self) -> dict[str, float]:
+        """Areas in m^2, the cut fraction of the achievable area, and the times (s)."""
+        a = self.achievable.area
+        return {"section_m2": self.section.area / 1e6, "achievable_m2": a / 1e6,
+                "cut_m2": self.cut.intersection(self.section).area / 1e6, "uncut_m2": self.uncut.area / 1e6,
+                "overcut_m2": self.overcut.area / 1e6, "cut_of_achievable": self.cut.intersection(
+                    self.achievable).area / a if a else 0.0,
+                "cutting_time_s": self.duration, "plain_sweep_time_s": self.plain_duration}
+
+
+def plan_areas(machine: Machine, plan: Plan) -> PlanAreas:
+    """The areas of :class:`PlanAreas` for ``plan``: its swept cut against what its head could cut."""
+    reach = Fit(machine, plan.section, plan.l_S, plan.heading, plan.options.overcut_tolerance)
+    return PlanAreas(plan.section, achievable(reach), swept_cut(machine, plan), plan.options.overcut_tolerance,
+                     plan.duration, plan.plain_duration)

@@ -33,7 +33,11 @@ class RateLimits:
 class PlanOptions:
     """``margin``: how far inside the design outline the head stays; ``step``: the largest height between
     passes (None: 0.8 x the head outline's height); ``start``: "floor" (passes upwards) or "roof";
-    ``l_S``: the sleeve stroke while sweeping (None: the middle of limits.l_S); ``omega3``: head speed while
+    ``l_S``: the sleeve stroke while sweeping (None: the middle of limits.l_S); ``overcut_tolerance``: how
+    far the head outline may cross the design line at any instant of the run, mm (0: never);
+    ``standoff``: the clearance the path keeps from the line (+ tolerance), mm, so that the motion between
+    its samples cannot cross it (checked on the run, and quadrupled when it does); ``finish``: trace the
+    parts of the line the S-sweep leaves (contour finish); ``omega3``: head speed while
     cutting, rad/s; ``dt``: time step of the setpoints and the simulation; ``sample``: time between the head
     outlines that make up the cut; ``H``, ``l_Y``: actuator limits (default: the paper's section-8 values)."""
 
@@ -41,6 +45,9 @@ class PlanOptions:
     step: float | None = None
     start: str = "floor"
     l_S: float | None = None
+    overcut_tolerance: float = 0.0
+    standoff: float = 0.1
+    finish: bool = True
     omega3: float = 2.1
     dt: float = 0.05
     sample: float = 0.5
@@ -55,6 +62,10 @@ class PlanOptions:
         checks.choice(self.start, "start", ("floor", "roof"))
         if self.l_S is not None:
             put("l_S", checks.real(self.l_S, "l_S", lo=-MAX_LENGTH, hi=MAX_LENGTH))
+        put("overcut_tolerance", checks.real(self.overcut_tolerance, "overcut_tolerance", lo=0.0, hi=MAX_LENGTH))
+        put("standoff", checks.real(self.standoff, "standoff", lo=0.0, lo_open=True, hi=MAX_LENGTH))
+        if not isinstance(self.finish, bool):
+            raise InputError(f"finish must be true or false, got {self.finish!r}", key="finish")
         put("omega3", checks.real(self.omega3, "omega3", lo=-MAX_ANGULAR_RATE, hi=MAX_ANGULAR_RATE))
         put("dt", checks.real(self.dt, "dt", lo=MIN_DT, hi=MAX_TIME))
         put("sample", checks.real(self.sample, "sample", lo=MIN_SAMPLE, hi=MAX_TIME))

@@ -24,11 +24,12 @@ import shapely
 from .. import checks
 from ..errors import InputError
 from ..kinematics.chain import head_points
-from ..kinematics.forward import forward
 from ..kinematics.loop import theta2_closed_form
 from ..model.machine import Machine
 from ..model.picks import Picks
+from ..model.rotations import Ry
 from ..model.values import cached
+from .plan_options import PlanOptions
 
 #: Default grid over the strokes: slew, lift, sleeve samples; and head-angle samples per turn.
 GRID = (25, 25, 2)
@@ -83,17 +84,47 @@ def _tip_circles(machine: Machine, widen: float = 1.0) -> Machine:
     return machine.replace(picks=Picks.explicit(tuple(map(str, range(len(r1)))), r1), head=None)
 
 
-def tip_points(machine: Machine, H, l_Y, l_S, samples: int = THETA3_SAMPLES) -> np.ndarray:
-    """Points around each pick circle at each pose: ``(n_poses, samples, n_circles, 3)`` mm, inertial frame.
+def outline_circles(machine: Machine) -> np.ndarray:
+    """The tip circles that can make the head outline: ``(n, 2)`` (rho, z) mm, per head the vertices of the
+    upper convex hull of its circles' (z, rho) points.
 
-    The points lie on circles enlarged by 1 / cos(pi / samples), so their polygon circumscribes the true circle.
+    A circle's support in any view direction is linear in (z, rho) with a coefficient of rho >= 0
+    (:mod:`~roadheader.cutting.fit`), so its largest value over the circles is at one of these.
     """
-    widened = cached(machine, f"widened_{samples}", lambda m: _tip_circles(m, 1 / np.cos(np.pi / samples)))
+    return cached(machine, "outline_circles", _outline_circles)
+
+
+def _outline_circles(machine: Machine) -> np.ndarray:
+    r1 = tip_circles(machine).r1
+    keep = []
+    for side in _sides(machine):
+        pts = sorted(zip(r1[side, 2], r1[side, 0]))
+        hull: list[tuple[float, float]] = []
+        for p in pts:                                   # monotone chain, upper part
+            while len(hull) >= 2 and ((hull[-1][0] - hull[-2][0]) * (p[1] - hull[-2][1])
+                                      - (hull[-1][1] - hull[-2][1]) * (p[0] - hull[-2][0])) >= 0:
+                hull.pop()
+            hull.append(p)
+        keep += [(rho, z) for z, rho in hull]
+    return np.array(keep)
+
+
+def tip_points(machine: Machine, H, l_Y, l_S, samples: int = THETA3_SAMPLES) -> np.ndarray:
+    """Points around each outline circle (:func:`outline_circles`) at each pose: ``(n_poses, samples,
+    n_circles, 3)`` mm, inertial frame.
+
+    A tip at ``r1`` sweeps, over a turn of theta3, the circle ``R1 R2 R3 r1`` about O3 (MODEL.md "Pose"); R2 R3 =
+    Rz(theta2 + theta3) only turns it in its own plane, so the circle is ``O3 + Ry(theta1) (rho cos phi,
+    rho sin phi, z)`` whatever the lift and sleeve.  The points lie on circles enlarged by 1 / cos(pi / samples),
+    so their polygon circumscribes the true circle.
+    """
+    circles = outline_circles(machine)
     H, l_Y, l_S = (np.asarray(a, dtype=float).ravel() for a in (H, l_Y, l_S))
-    theta3 = np.linspace(0, 2 * np.pi, samples, endpoint=False)
-    res = forward(widened, {"H": np.repeat(H, samples), "l_Y": np.repeat(l_Y, samples),
-                            "l_S": np.repeat(l_S, samples), "theta3": np.tile(theta3, H.size)})
-    return res.picks.position.reshape(H.size, samples, widened.n_picks, 3)
+    phi = np.linspace(0, 2 * np.pi, samples, endpoint=False)[:, None]
+    rho = circles[:, 0] / np.cos(np.pi / samples)
+    local = np.stack(np.broadcast_arrays(rho * np.cos(phi), rho * np.sin(phi), circles[:, 1]), axis=-1)
+    turn = Ry(H / machine.geometry.pinion_radius)                       # (n_poses, 3, 3)
+    return head_centre(machine, H, l_Y, l_S)[:, None, None, :] + np.einsum("nij,skj->nski", turn, local)
 
 
 def _hulls(points: np.ndarray) -> np.ndarray:
@@ -108,23 +139,27 @@ def _sides(machine: Machine) -> list[np.ndarray]:
     return [mask for mask in (right, ~right) if mask.any()]
 
 
-def side_hull_vertices(machine: Machine, H, l_Y, l_S, view=face_view, heading: float = 0.0) -> list[np.ndarray]:
+def side_hull_vertices(machine: Machine, H, l_Y, l_S, view=face_view, heading: float = 0.0,
+                       samples: int = THETA3_SAMPLES) -> list[np.ndarray]:
     """Per head (right, then left if mirrored): the vertices of its convex outline at each pose,
-    ``(n_poses, M, 2)`` in ``view`` (padded by repeating the last vertex)."""
-    pts = view(tip_points(machine, H, l_Y, l_S), heading)               # (n_poses, K, n_circles, 2)
-    return [_vertices(_hulls(pts[:, :, side].reshape(len(pts), -1, 2))) for side in _sides(machine)]
+    ``(n_poses, M, 2)`` in ``view`` (padded by repeating the last vertex); ``samples`` points per circle."""
+    pts = view(tip_points(machine, H, l_Y, l_S, samples), heading)      # (n_poses, K, n_circles, 2)
+    z = outline_circles(machine)[:, 1]
+    sides = [z >= 0, z < 0] if (z < 0).any() and (z >= 0).any() else [np.ones(z.size, bool)]
+    return [_vertices(_hulls(pts[:, :, side].reshape(len(pts), -1, 2))) for side in sides]
 
 
-def outlines(machine: Machine, H, l_Y, l_S, view=face_view, heading: float = 0.0) -> np.ndarray:
+def outlines(machine: Machine, H, l_Y, l_S, view=face_view, heading: float = 0.0,
+             samples: int = THETA3_SAMPLES) -> np.ndarray:
     """The head outline (a shapely geometry: the union of the heads' convex outlines) at each pose, ``(n_poses,)``."""
-    parts = [_hulls(v) for v in side_hull_vertices(machine, H, l_Y, l_S, view, heading)]
+    parts = [_hulls(v) for v in side_hull_vertices(machine, H, l_Y, l_S, view, heading, samples)]
     return parts[0] if len(parts) == 1 else shapely.union(parts[0], parts[1])
 
 
-def swept(machine: Machine, H, l_Y, l_S, view=face_view, heading: float = 0.0):
+def swept(machine: Machine, H, l_Y, l_S, view=face_view, heading: float = 0.0, samples: int = THETA3_SAMPLES):
     """The area the head sweeps moving through the poses in order (hulls of consecutive outlines, per head)."""
     pieces = []
-    for v in side_hull_vertices(machine, H, l_Y, l_S, view, heading):
+    for v in side_hull_vertices(machine, H, l_Y, l_S, view, heading, samples):
         pieces.append(_hulls(np.concatenate([v[:-1], v[1:]], axis=-2)) if len(v) > 1 else _hulls(v))
     return shapely.union_all(np.concatenate(pieces))
 
@@ -175,16 +210,46 @@ def head_centre(machine: Machine, H, l_Y, l_S) -> np.ndarray:
                        theta3=np.zeros_like(theta1), l_S=checks.real_array(l_S, "l_S"))[0][:, 0]
 
 
+def plan_sleeve(machine: Machine, options: PlanOptions, source: str = "(in memory)") -> float:
+    """The sleeve stroke the plan holds (mm): ``options.l_S``, else the middle of ``limits.l_S``."""
+    sleeve = require_limits(machine, "planning")[2]
+    l_S = options.l_S if options.l_S is not None else (sleeve[0] + sleeve[1]) / 2
+    if not sleeve[0] <= l_S <= sleeve[1]:
+        raise InputError(f"{source}: plan.l_S = {l_S:g} mm is outside limits.l_S = [{sleeve[0]:g}, {sleeve[1]:g}]")
+    return l_S
+
+
+def section_floor(machine: Machine, section: Section) -> float:
+    """Where the section's floor is (y, mm): its ``floor``, else the lowest point the head reaches with the
+    sleeve where its plan holds it -- the machine stands on the floor it cuts.  ``coverage`` and ``plan`` both
+    place the section so."""
+    if section.floor is not None:
+        return section.floor
+    l_S = plan_sleeve(machine, section.options, section.source)
+    return envelope(machine, heading=section.heading, l_S=l_S).bounds[1]
+
+
+def section_coverage(machine: Machine, section) -> Coverage:
+    """The section placed as :func:`section_floor` places it, against the head's envelope (no achievable area:
+    :mod:`~roadheader.runs.coverage` adds it)."""
+    floor = section_floor(machine, section)
+    return Coverage(section.placed(floor), envelope(machine, heading=section.heading), floor)
+
+
 @dataclass(frozen=True)
 class Coverage:
-    """A design section against what the head covers, face view (shapely geometries, mm; areas mm^2).
+    """A design section against the head's reach, face view (shapely geometries, mm; areas mm^2).
 
-    ``covered = section & cut``, ``uncovered = section - cut``, ``overcut = cut - section``.
+    ``section`` the placed design outline, ``cut`` what the head reaches over its strokes (the envelope),
+    ``achievable`` what it can cut without over-cut (:func:`~roadheader.cutting.fit.achievable`);
+    ``covered = section & cut``, ``uncovered = section - cut``, ``beyond = cut - section``: reach beyond the
+    line, which a plan never cuts (an over-cut is what a plan's run cuts beyond it).
     """
 
     section: object
     cut: object
     floor: float
+    achievable: object = None
 
     @property
     def covered(self):
@@ -195,24 +260,13 @@ class Coverage:
         return self.section.difference(self.cut)
 
     @property
-    def overcut(self):
+    def beyond(self):
         return self.cut.difference(self.section)
 
     def summary(self) -> dict[str, float]:
-        """Areas in m^2 and the covered fraction of the section."""
+        """Areas in m^2 and the reached fraction of the section."""
         a = self.section.area
-        return {"section_m2": a / 1e6, "covered_m2": self.covered.area / 1e6, "uncovered_m2": self.uncovered.area / 1e6,
-                "overcut_m2": self.overcut.area / 1e6, "covered_fraction": self.covered.area / a}
-
-
-def section_coverage(machine: Machine, section, cut=None, floor: float | None = None) -> Coverage:
-    """The section placed in front of the machine, against ``cut`` (default: the full envelope).
-
-    The floor defaults to the section's, else to the lowest point of the envelope.
-    """
-    env = envelope(machine, heading=section.heading) if cut is None else cut
-    if floor is None:
-        floor = section.floor if section.floor is not None else env.bounds[1]
-    return Coverage(section.placed(floor), env, floor)
-
-
+        out = {"section_m2": a / 1e6, "achievable_m2": self.achievable.area / 1e6 if self.achievable is not None
+               else float("nan"), "reached_m2": self.covered.area / 1e6, "unreached_m2": self.uncovered.area / 1e6,
+               "beyond_m2": self.beyond.area / 1e6, "reached_fraction": self.covered.area / a}
+        return out

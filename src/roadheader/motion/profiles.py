@@ -141,15 +141,88 @@ class ConstantRate:
                 np.full(tau.shape, float(self.accel)))
 
 
+@dataclass(frozen=True, eq=False)
+class PathMove:
+    """A rest-to-rest move of one actuator along a path shared with others: the stroke is a cubic spline of a
+    path parameter s, ``x = spline(s)``, and s runs from 0 to its end on a piecewise constant-acceleration time
+    law (the form of a time-optimal path parameterization, :mod:`~roadheader.cutting.timing`).
+
+    ``t_knots`` ``(k,)`` s from ``t_start`` (0 first, increasing), ``s_knots`` and ``s_dot_knots`` ``(k,)``
+    the path parameter and its rate there (``s_dot`` 0 at both ends: at rest before and after); between knots
+    s accelerates uniformly.  ``breaks`` ``(m,)`` and ``coefficients`` ``(4, m - 1)``: the spline in the
+    power form of :class:`scipy.interpolate.PPoly`.  So ``x_dot = x'(s) s_dot`` and
+    ``x_ddot = x''(s) s_dot^2 + x'(s) s_ddot``.
+    """
+
+    t_knots: np.ndarray
+    s_knots: np.ndarray
+    s_dot_knots: np.ndarray
+    breaks: np.ndarray
+    coefficients: np.ndarray
+    t_start: float = 0.0
+
+    def __post_init__(self):
+        for name in ("t_knots", "s_knots", "s_dot_knots", "breaks", "coefficients"):
+            a = np.asarray(getattr(self, name), dtype=float)
+            if not np.isfinite(a).all():
+                raise ProfileError(f"{name} must be finite", key=name)
+            a.setflags(write=False)
+            object.__setattr__(self, name, a)
+        t, s = self.t_knots, self.s_knots
+        if t.ndim != 1 or t.size < 2 or s.shape != t.shape or self.s_dot_knots.shape != t.shape or t[0] != 0 \
+                or np.any(np.diff(t) <= 0):
+            raise ProfileError("t_knots, s_knots, s_dot_knots must be equal-length (>= 2) and t_knots increasing "
+                               "from 0", key="t_knots")
+        if self.coefficients.shape != (4, self.breaks.size - 1):
+            raise ProfileError(f"coefficients have shape {self.coefficients.shape}; a cubic spline on "
+                               f"{self.breaks.size} breaks needs (4, {self.breaks.size - 1})", key="coefficients")
+        object.__setattr__(self, "t_start", float(self.t_start))
+
+    def _stroke(self, s: np.ndarray, order: int) -> np.ndarray:
+        j = np.clip(np.searchsorted(self.breaks, s, side="right") - 1, 0, self.breaks.size - 2)
+        c, ds = self.coefficients[:, j], s - self.breaks[j]
+        if order == 0:
+            return ((c[0] * ds + c[1]) * ds + c[2]) * ds + c[3]
+        if order == 1:
+            return (3 * c[0] * ds + 2 * c[1]) * ds + c[2]
+        return 6 * c[0] * ds + 2 * c[1]
+
+    @property
+    def start(self) -> float:
+        return float(self._stroke(self.s_knots[:1], 0)[0])
+
+    @property
+    def end(self) -> float:
+        return float(self._stroke(self.s_knots[-1:], 0)[0])
+
+    @property
+    def duration(self) -> float:
+        return float(self.t_knots[-1])
+
+    def evaluate(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        tau = np.clip(np.asarray(t, dtype=float) - self.t_start, 0.0, self.duration)
+        i = np.clip(np.searchsorted(self.t_knots, tau, side="right") - 1, 0, self.t_knots.size - 2)
+        h = self.t_knots[i + 1] - self.t_knots[i]
+        s_ddot = (self.s_dot_knots[i + 1] - self.s_dot_knots[i]) / h
+        d = tau - self.t_knots[i]
+        s_dot = self.s_dot_knots[i] + s_ddot * d
+        s = np.minimum(self.s_knots[i] + self.s_dot_knots[i] * d + s_ddot * d**2 / 2, self.s_knots[-1])
+        moving = (np.asarray(t) >= self.t_start) & (np.asarray(t) < self.t_start + self.duration)
+        x1 = self._stroke(s, 1)
+        return (self._stroke(s, 0), x1 * s_dot,
+                np.where(moving, self._stroke(s, 2) * s_dot**2 + x1 * s_ddot, 0.0))
+
+
 @dataclass(frozen=True)
 class MoveSequence:
-    """Rest-to-rest moves one after another: ``moves`` in time order, each starting where the last ended.
+    """Rest-to-rest moves one after another: ``moves`` (:class:`Trapezoid` or :class:`PathMove`) in time order,
+    each starting where the last ended.
 
     Before the first move the actuator holds ``moves[0].start``; between and after moves it holds.
     Used for planned setpoints (:mod:`~roadheader.plan`).
     """
 
-    moves: tuple[Trapezoid, ...]
+    moves: tuple[Trapezoid | PathMove, ...]
 
     def __post_init__(self):
         for a, b in zip(self.moves, self.moves[1:]):

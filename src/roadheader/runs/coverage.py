@@ -4,18 +4,24 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ..cutting.fit import Fit, achievable
 from ..cutting.section import Section
-from ..cutting.workspace import Coverage, envelope, head_centre_reach, section_coverage, side_view
+from ..cutting.workspace import Coverage, envelope, head_centre_reach, plan_sleeve, section_floor, side_view
 from ..io.tables import write_table
 from ..model.machine import Machine
 
 
 def coverage_job(tmp: Path, machine: Machine, section: Section) -> Coverage:
-    """``coverage_face.png``, ``coverage_side.png`` and ``coverage.csv`` into ``tmp``."""
+    """``coverage_face.png``, ``coverage_side.png`` and ``coverage.csv`` into ``tmp``.  The section is placed
+    as ``plan`` places it (:func:`~roadheader.cutting.workspace.section_floor`); the achievable area is at the
+    sleeve stroke of its plan."""
     from ..viz.plots import figure_face_view, figure_side_view
 
-    env = envelope(machine, heading=section.heading)
-    cov = section_coverage(machine, section, env)
+    floor = section_floor(machine, section)
+    placed = section.placed(floor)
+    fit = Fit(machine, placed, plan_sleeve(machine, section.options, section.source), section.heading,
+              section.options.overcut_tolerance)
+    cov = Coverage(placed, envelope(machine, heading=section.heading), floor, achievable(fit))
     side_env = envelope(machine, view=side_view, heading=section.heading)
     reach = head_centre_reach(machine, heading=section.heading)
     side_reach = head_centre_reach(machine, view=side_view, heading=section.heading)
@@ -28,8 +34,10 @@ def coverage_job(tmp: Path, machine: Machine, section: Section) -> Coverage:
     return cov
 
 
-def coverage_line(cov: Coverage, what: str) -> str:
+def coverage_lines(cov: Coverage) -> list[str]:
+    from .plan import area_line
+
     s = cov.summary()
-    return (f"  section {s['section_m2']:.3f} m^2 (floor at y = {cov.floor:.1f} mm): the {what} covers "
-            f"{100 * s['covered_fraction']:.3f}%, leaves {s['uncovered_m2']:.4f} m^2 uncut, "
-            f"over-cuts {s['overcut_m2']:.4f} m^2")
+    return [area_line(s, cov.floor),
+            f"  the head reaches {100 * s['reached_fraction']:.3f}% of the section over its strokes, and "
+            f"{s['beyond_m2']:.4f} m^2 beyond the line (reach, not cut: a plan never goes there)"]

@@ -8,9 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..cutting.plan import Plan, plan_coverage, plan_section
+from ..cutting.plan import Plan, PlanAreas, plan_areas, plan_section
 from ..cutting.section import Section
-from ..cutting.workspace import Coverage
 from ..io.tables import write_table
 from ..model.machine import Machine
 from ..motion.simulation import actuator_states
@@ -20,40 +19,53 @@ from .simulate import RunReport, write_run
 @dataclass
 class PlanReport:
     plan: Plan
-    cut: Coverage
-    full: Coverage
+    areas: PlanAreas
     run: RunReport
 
 
 def plan_job(tmp: Path, machine: Machine, section: Section, fmt: str = "csv", threads: int = 1) -> PlanReport:
     """Plan ``section`` and write ``setpoints.csv``, ``waypoints.csv``, the run's results and figures,
     ``plan_face.png`` and ``coverage.csv`` into ``tmp``."""
-    from ..viz.plots import figure_face_view
+    from ..viz.plots import figure_plan_face
 
     plan = plan_section(machine, section)
-    cut, full = plan_coverage(machine, plan)
+    areas = plan_areas(machine, plan)
     scenario = plan.scenario
     t = scenario.time_grid()
     write_table(tmp / "setpoints.csv", "csv", {"t": t, **actuator_states(scenario, t)})
+    stops = plan.waypoints
+    H, l_Y = plan.fit.strokes(stops[:, 0], stops[:, 1])
     write_table(tmp / "waypoints.csv", "csv", {
-        "u": plan.waypoints[:, 0], "v": plan.waypoints[:, 1], "H": plan.H, "l_Y": plan.l_Y,
-        "l_S": np.full(len(plan.H), plan.l_S)})
+        "t": np.array([leg.t for leg in plan.legs] + [plan.duration]),
+        "kind": [leg.kind for leg in plan.legs] + ["end"], "u": stops[:, 0], "v": stops[:, 1], "H": H,
+        "l_Y": l_Y, "l_S": np.full(len(stops), plan.l_S)})
     run = write_run(tmp, machine, scenario, fmt, "closed-form", threads)
-    figure_face_view(cut, f"{machine.name}: plan for {section.name}", path=plan.waypoints,
-                     cut_label="cut by the plan", beyond_label="over-cut").savefig(tmp / "plan_face.png", dpi=120)
-    write_table(tmp / "coverage.csv", "csv", {k: [v] for k, v in cut.summary().items()})
-    return PlanReport(plan, cut, full, run)
+    path = np.concatenate([leg.points for leg in plan.legs])
+    figure_plan_face(areas, f"{machine.name}: plan for {section.name}", path, stops).savefig(
+        tmp / "plan_face.png", dpi=120)
+    write_table(tmp / "coverage.csv", "csv", {k: [v] for k, v in areas.summary().items()})
+    return PlanReport(plan, areas, run)
 
 
 def plan_lines(report: PlanReport, section: Section, machine: Machine) -> list[str]:
-    from .coverage import coverage_line
+    plan, a = report.plan, report.areas.summary()
+    kinds = plan.time_by_kind()
+    lines = [f"plan for {section.name} ({section.source}) on {machine.name}: {plan.passes} passes, "
+             f"sleeve at l_S = {plan.l_S:g} mm, margin {plan.options.margin:g} mm, over-cut tolerance "
+             f"{plan.options.overcut_tolerance:g} mm",
+             f"  cutting time {plan.duration:.1f} s (passes {kinds['pass']:.1f}, along the line between them "
+             f"{kinds['along']:.1f}, contour finish {kinds['finish']:.1f}); the same passes as a plain S-sweep: "
+             f"{plan.plain_duration:.1f} s",
+             area_line(a, plan.floor),
+             f"  cut {a['cut_m2']:.4f} m^2 = {100 * a['cut_of_achievable']:.3f}% of the achievable area; uncut "
+             f"{a['uncut_m2']:.4f} m^2; over-cut {a['overcut_m2']:.4f} m^2"]
+    for where, area, (u, v) in report.areas.remainder_parts()[:4]:
+        lines.append(f"    out of reach: {area / 1e6:.4f} m^2 at the {where} (around u = {u:.0f}, v = {v:.0f} mm)")
+    return lines
 
-    plan, cut = report.plan, report.cut
-    reachable = report.full.covered.area
-    return [f"plan for {section.name} ({section.source}) on {machine.name}: {len(plan.waypoints) // 2} passes, "
-            f"sleeve at l_S = {plan.l_S:g} mm, margin {plan.options.margin:g} mm",
-            f"  cutting time {plan.duration:.1f} s; bound by " + ", ".join(
-                f"{k} {v:.1f} s" for k, v in plan.binding().items()),
-            coverage_line(cut, "plan"),
-            f"  of the reachable design area ({reachable / 1e6:.3f} m^2) the plan cuts "
-            f"{100 * cut.covered.area / reachable:.3f}%"]
+
+def area_line(summary: dict[str, float], floor: float) -> str:
+    """The line both ``coverage`` and ``plan`` print: the section and what the head can cut of it."""
+    s = summary
+    return (f"  section {s['section_m2']:.4f} m^2 (floor at y = {floor:.1f} mm); achievable without over-cut "
+            f"{s['achievable_m2']:.4f} m^2 ({100 * s['achievable_m2'] / s['section_m2']:.2f}%)")

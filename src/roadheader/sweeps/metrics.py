@@ -16,7 +16,7 @@ metric                   unit      best   what
 ``peak_F_H``             N         low    the largest slew-rack |F_H|
 ``peak_F_S``             N         low    the largest sleeve |F_S|
 ``peak_T3``              N m       low    the largest head-drive |T3|
-``coverage``             -         high   fraction of the section the plan cuts (section studies)
+``coverage``             -         high   fraction of the achievable area the plan cuts (section studies)
 ``cutting_time``         s         low    the plan's duration (section studies); else the time with a pick in rock
 =======================  ========  =====  ==================================================================
 """
@@ -97,10 +97,9 @@ def evaluate(metrics, machine, scenario, rock, section=None) -> tuple[dict[str, 
         elif m in _PEAKS:
             out[m] = peaks[_PEAKS[m]]
         elif m == "coverage":
-            from ..cutting.plan import plan_coverage
+            from ..cutting.plan import plan_areas
 
-            cut, _ = plan_coverage(machine, plan)
-            out[m] = float(cut.covered.area / cut.section.area)
+            out[m] = float(plan_areas(machine, plan).summary()["cut_of_achievable"])
         elif m == "cutting_time":
             out[m] = plan.duration if plan is not None else s.cutting_time
     return out, s.warnings

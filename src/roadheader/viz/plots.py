@@ -237,26 +237,15 @@ def _fill(ax, geom, **style) -> None:
         ax.add_patch(PathPatch(MPath(verts, codes), **style))
 
 
-def figure_face_view(coverage, title: str, reach=None, path: np.ndarray | None = None,
-                     cut_label: str = "head envelope", beyond_label: str = "reachable beyond the outline") -> Figure:
-    """Face view (mm; lateral u, + right, and height v): the design outline, what the head cuts, the uncovered
-    part of the section (red) and the over-cut beyond it (orange); optionally where O3 can go and its path."""
+def _face_axes(title: str):
     fig = Figure(figsize=(9, 7))
-    ax = fig.subplots()
-    _fill(ax, coverage.cut, facecolor="#cfe3f5", edgecolor="#4a86c5", lw=0.8, label=cut_label)
-    _fill(ax, coverage.overcut, facecolor="#f5a623", alpha=0.35, edgecolor="none", label=beyond_label)
-    _fill(ax, coverage.uncovered, facecolor="#d0021b", edgecolor="#d0021b", lw=0.5, label="uncovered")
-    x, y = coverage.section.exterior.xy
+    return fig, fig.subplots()
+
+
+def _finish_face(fig, ax, section, title: str):
+    x, y = section.exterior.xy
     ax.plot(x, y, color="k", lw=1.6, label="design outline")
-    if reach is not None:
-        for poly in shapely.get_parts(reach):
-            rx, ry = poly.exterior.xy
-            ax.plot(rx, ry, color="0.4", lw=0.8, ls=":", label="O3 reach")
-    if path is not None:
-        ax.plot(path[:, 0], path[:, 1], color="#2a7d2a", lw=1.2, ls="--", marker="o", ms=3, label="O3 path")
-    s = coverage.summary()
-    ax.set_title(f"{title}\ncovered {100 * s['covered_fraction']:.2f}% of {s['section_m2']:.2f} m^2, "
-                 f"uncovered {s['uncovered_m2']:.3f} m^2, over-cut {s['overcut_m2']:.3f} m^2")
+    ax.set_title(title)
     ax.set_aspect("equal")
     ax.autoscale_view()
     ax.set_xlabel("lateral u (mm, + right)")
@@ -267,6 +256,46 @@ def figure_face_view(coverage, title: str, reach=None, path: np.ndarray | None =
     ax.grid(True, alpha=0.3)
     fig.tight_layout()
     return fig
+
+
+def figure_face_view(coverage, title: str, reach=None) -> Figure:
+    """Face view (mm; lateral u, + right, and height v) of :class:`~roadheader.cutting.workspace.Coverage`:
+    what the head reaches over its strokes, the part of the section it can cut without over-cut, the part it
+    cannot reach (red) and its reach beyond the line (orange, not a cut); optionally where O3 can go."""
+    fig, ax = _face_axes(title)
+    _fill(ax, coverage.cut, facecolor="#cfe3f5", edgecolor="#4a86c5", lw=0.8, label="head reach")
+    if coverage.achievable is not None:
+        _fill(ax, coverage.achievable, facecolor="#9ccc9c", alpha=0.6, edgecolor="none",
+              label="achievable without over-cut")
+        _fill(ax, coverage.section.difference(coverage.achievable), facecolor="#7b3fa0", edgecolor="#7b3fa0",
+              lw=0.5, label="out of reach without over-cut")
+    _fill(ax, coverage.beyond, facecolor="#f5a623", alpha=0.35, edgecolor="none", label="reach beyond the line")
+    _fill(ax, coverage.uncovered, facecolor="#d0021b", edgecolor="#d0021b", lw=0.5, label="unreached")
+    if reach is not None:
+        for poly in shapely.get_parts(reach):
+            rx, ry = poly.exterior.xy
+            ax.plot(rx, ry, color="0.4", lw=0.8, ls=":", label="O3 reach")
+    s = coverage.summary()
+    return _finish_face(fig, ax, coverage.section, f"{title}\nsection {s['section_m2']:.2f} m^2: achievable "
+                        f"{s['achievable_m2']:.3f} m^2, reached {100 * s['reached_fraction']:.2f}%, "
+                        f"reach beyond the line {s['beyond_m2']:.3f} m^2")
+
+
+def figure_plan_face(areas, title: str, path: np.ndarray, stops: np.ndarray) -> Figure:
+    """Face view of a plan (:class:`~roadheader.cutting.plan.PlanAreas`): what its run cuts, the achievable
+    area it leaves (red), what is out of reach without over-cut (purple), any over-cut (orange), and O3's
+    path with its stops."""
+    fig, ax = _face_axes(title)
+    _fill(ax, areas.cut, facecolor="#cfe3f5", edgecolor="#4a86c5", lw=0.8, label="cut by the plan")
+    _fill(ax, areas.remainder, facecolor="#7b3fa0", edgecolor="#7b3fa0", lw=0.5, label="out of reach without over-cut")
+    _fill(ax, areas.uncut, facecolor="#d0021b", edgecolor="#d0021b", lw=0.5, label="achievable, uncut")
+    _fill(ax, areas.overcut, facecolor="#f5a623", edgecolor="#f5a623", lw=0.5, label="over-cut")
+    ax.plot(path[:, 0], path[:, 1], color="#2a7d2a", lw=1.0, label="O3 path")
+    ax.plot(stops[:, 0], stops[:, 1], "o", color="#2a7d2a", ms=3, label="O3 stops")
+    s = areas.summary()
+    return _finish_face(fig, ax, areas.section, f"{title}\ncut {100 * s['cut_of_achievable']:.2f}% of the "
+                        f"achievable {s['achievable_m2']:.3f} m^2, uncut {s['uncut_m2']:.4f} m^2, over-cut "
+                        f"{s['overcut_m2']:.4f} m^2, {s['cutting_time_s']:.0f} s")
 
 
 def figure_side_view(side_envelope, side_reach, section_height: tuple[float, float], title: str) -> Figure:

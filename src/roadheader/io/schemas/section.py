@@ -81,6 +81,10 @@ class _PlanFile(Strict):
                                                  "outline's height)")
     start: Literal["floor", "roof"] = Field("floor", description='"floor" (passes upwards) or "roof"')
     l_S: float | None = Field(None, description="sleeve stroke while sweeping, mm (default: the middle of limits.l_S)")
+    overcut_tolerance: float = Field(0.0, description="how far the head outline may cross the design line at any "
+                                                      "instant of the run, mm >= 0 (0: never)")
+    standoff: float = Field(0.1, description="clearance the planned path keeps from the line (+ tolerance), mm > 0")
+    finish: bool = Field(True, description="contour finish: trace the parts of the line the S-sweep leaves")
     omega3: float = Field(2.1, description="head speed while cutting, rad/s (the paper's)")
     dt: float = Field(0.05, description="time step of the setpoints and the simulation, s >= 1e-4")
     sample: float = Field(0.5, description="time between the head outlines that make up the cut, s >= 1e-3")
@@ -90,8 +94,9 @@ class _PlanFile(Strict):
     def build(self, source: str) -> PlanOptions:
         rates = {k: build(lambda r=getattr(self, k): RateLimits(r.rate, r.accel), source, f"plan.{k}")
                  if getattr(self, k) is not None else RateLimits(*PAPER_RATES[k]) for k in ("H", "l_Y")}
-        return build(lambda: PlanOptions(self.margin, self.step, self.start, self.l_S, self.omega3, self.dt,
-                                         self.sample, **rates), source, "plan")
+        return build(lambda: PlanOptions(self.margin, self.step, self.start, self.l_S, self.overcut_tolerance,
+                                         self.standoff, self.finish, self.omega3, self.dt, self.sample, **rates),
+                     source, "plan")
 
 
 class _SectionFile(Strict):
