@@ -133,8 +133,7 @@ class Fit:
             rings = [self._onto_edge(points[a:b], level, spacing) for a, b in zip(offsets[:-1], offsets[1:])]
             polys.append(shapely.Polygon(rings[0], rings[1:]))
         polys = [p if p.is_valid else shapely.make_valid(p) for p in polys]
-        area = shapely.union_all(polys) if polys else shapely.Polygon()
-        return area
+        return shapely.union_all(polys) if polys else shapely.Polygon()
 
     def _onto_edge(self, ring: np.ndarray, level: float, spacing: float) -> np.ndarray:
         """A traced ring's vertices moved along its normals (a cell either side) onto the clearance's level."""

@@ -106,10 +106,9 @@ class Plan:
     """A planned cut: its ``legs`` in order; ``scenario`` the setpoints as a runnable scenario; ``region``
     where O3 was kept (face view); ``fit`` the head against the placed design outline; ``section`` that
     outline; ``floor`` (mm); ``plain_duration`` (s) the same passes as a plain S-sweep; ``standoff`` (mm)
-    the clearance the path was traced at."""
+    the clearance the path was traced at.  The sleeve stroke and heading are the fit's."""
 
     legs: tuple[Leg, ...]
-    l_S: float
     scenario: Scenario
     region: object
     fit: Fit
@@ -118,7 +117,14 @@ class Plan:
     options: PlanOptions
     plain_duration: float
     standoff: float
-    heading: float = 0.0
+
+    @property
+    def l_S(self) -> float:
+        return self.fit.l_S
+
+    @property
+    def heading(self) -> float:
+        return self.fit.heading
 
     @property
     def duration(self) -> float:
@@ -132,6 +138,21 @@ class Plan:
     def waypoints(self) -> np.ndarray:
         """``(n, 2)`` face-view O3 where the actuators stop (each leg's start, and the last end), mm."""
         return np.array([leg.points[0] for leg in self.legs] + [self.legs[-1].points[-1]])
+
+    def stops(self) -> dict[str, np.ndarray]:
+        """Where and when the actuators stop: ``t`` (s), ``kind`` of the leg that starts there ("end" last),
+        face-view ``u``, ``v`` of O3 and the strokes ``H``, ``l_Y``, ``l_S`` (mm), each ``(n,)``."""
+        last = self.legs[-1]
+        p = self.waypoints
+        return {"t": np.array([leg.t for leg in self.legs] + [self.duration]),
+                "kind": [leg.kind for leg in self.legs] + ["end"], "u": p[:, 0], "v": p[:, 1],
+                "H": np.array([leg.H[0] for leg in self.legs] + [last.H[-1]]),
+                "l_Y": np.array([leg.l_Y[0] for leg in self.legs] + [last.l_Y[-1]]),
+                "l_S": np.full(len(p), self.l_S)}
+
+    def run_times(self, t: np.ndarray) -> np.ndarray:
+        """The times ``t`` (s) with the plan's stops added: the instants a check of the run must not miss."""
+        return np.union1d(t, [leg.t for leg in self.legs] + [self.duration])
 
     def time_by_kind(self) -> dict[str, float]:
         """Seconds spent on passes, moves along the line between them, and the finish."""
@@ -155,7 +176,7 @@ def plan_section(machine: Machine, section: Section, options: PlanOptions | None
     fit = Fit(machine, inner, l_S, section.heading, options.overcut_tolerance)
     standoff = options.standoff
     for _ in range(3):
-        plan = _plan_at(machine, section, options, fit, placed, floor, standoff)
+        plan = _plan_at(section, options, fit, placed, floor, standoff)
         if _worst_clearance(plan) >= 0:
             return plan
         standoff *= 4
@@ -164,7 +185,7 @@ def plan_section(machine: Machine, section: Section, options: PlanOptions | None
                     f"{standoff / 4:g} mm; give a smaller plan.dt or a larger overcut_tolerance")
 
 
-def _plan_at(machine, section, options, fit, placed, floor, standoff) -> Plan:
+def _plan_at(section, options, fit, placed, floor, standoff) -> Plan:
     region = fit.region(standoff)
     if region.is_empty:
         raise InputError(f"{section.source}: the head does not fit inside the section (margin "
@@ -214,8 +235,8 @@ def _plan_at(machine, section, options, fit, placed, floor, standoff) -> Plan:
                         {**profiles, "l_S": ConstantRate(start=fit.l_S), "theta3": ConstantRate(rate=options.omega3)},
                         source=f"plan of {section.source}")
     passes = [p for k, p in pieces if k == "pass"]
-    return Plan(tuple(leg for leg, _ in legs), fit.l_S, scenario, region, fit, placed, floor, options,
-                _plain_duration(fit, passes, limits), standoff, section.heading)
+    return Plan(tuple(leg for leg, _ in legs), scenario, region, fit, placed, floor, options,
+                _plain_duration(fit, passes, limits), standoff)
 
 
 def _along(ring: shapely.LinearRing, a, b) -> np.ndarray:
@@ -300,9 +321,7 @@ def _plain_duration(fit: Fit, passes: list[np.ndarray], limits) -> float:
 def _worst_clearance(plan: Plan) -> float:
     """The smallest clearance of the head (mm, >= -tolerance means no over-cut beyond it) over the plan's run
     at every ``dt`` and at every stop."""
-    s = plan.scenario
-    t = np.union1d(s.time_grid(), [leg.t for leg in plan.legs] + [plan.duration])
-    act = actuator_states(s, t)
+    act = actuator_states(plan.scenario, plan.run_times(plan.scenario.time_grid()))
     o3 = face_view(head_centre(plan.fit.machine, act["H"], act["l_Y"], act["l_S"]), plan.heading)
     return float(np.min(plan.fit.clearance(o3[:, 0], o3[:, 1])) + plan.fit.tolerance)
 
@@ -315,8 +334,7 @@ def swept_cut(machine: Machine, plan: Plan, samples: int = CUT_SAMPLES):
     if count > MAX_OUTLINES:
         raise SizeError(f"plan.sample = {plan.options.sample:g} s over {s.duration:.4g} s makes {count:.3g} head "
                         f"outlines; at most {MAX_OUTLINES} (give a larger sample)", key="sample")
-    t = np.union1d(np.arange(0.0, s.duration, plan.options.sample), [leg.t for leg in plan.legs] + [s.duration])
-    act = actuator_states(s, t)
+    act = actuator_states(s, plan.run_times(np.arange(0.0, s.duration, plan.options.sample)))
     return swept(machine, act["H"], act["l_Y"], act["l_S"], heading=plan.heading, samples=samples)
 
 

@@ -4,10 +4,11 @@ Views (mm): the **face view** projects onto the plane normal to the tunnel axis,
 ``(u, v) = (z_t, y_t)`` with ``p_t = Ry(heading) p`` (u lateral, + right; v up);
 the **side view** onto the tunnel's vertical plane, ``(x_t, y_t)``.
 
-The head's outline at a pose is the convex hull of its pick tips' circles
-(each tip sampled over a full turn of theta3), per head: the picks with
-``r1_z >= 0`` (the right head) and those with ``r1_z < 0`` (the mirrored left
-head) each give one convex outline, and the pose's outline is their union.
+The head's outline at a pose is the convex hull of the circles its pick tips
+trace over a turn of theta3 (in closed form: :func:`tip_points`), per head: the
+picks with ``r1_z >= 0`` (the right head) and those with ``r1_z < 0`` (the
+mirrored left head) each give one convex outline, and the pose's outline is
+their union.
 The envelope over the actuator strokes in ``[limits]`` is the union, over a
 grid of poses, of the hulls of each pair of neighbouring poses -- the area
 swept between them -- so the grid's spacing leaves no scallops between
@@ -30,6 +31,7 @@ from ..model.picks import Picks
 from ..model.rotations import Ry
 from ..model.values import cached
 from .plan_options import PlanOptions
+from .section import Section
 
 #: Default grid over the strokes: slew, lift, sleeve samples; and head-angle samples per turn.
 GRID = (25, 25, 2)
@@ -77,10 +79,10 @@ def tip_circles(machine: Machine) -> Machine:
     return cached(machine, "tip_circles", _tip_circles)
 
 
-def _tip_circles(machine: Machine, widen: float = 1.0) -> Machine:
+def _tip_circles(machine: Machine) -> Machine:
     key = np.round(np.stack([np.hypot(machine.r1[:, 0], machine.r1[:, 1]), machine.r1[:, 2]], axis=-1), 9)
     circles = np.unique(key, axis=0)
-    r1 = np.stack([circles[:, 0] * widen, np.zeros(len(circles)), circles[:, 1]], axis=-1)
+    r1 = np.stack([circles[:, 0], np.zeros(len(circles)), circles[:, 1]], axis=-1)
     return machine.replace(picks=Picks.explicit(tuple(map(str, range(len(r1)))), r1), head=None)
 
 
@@ -97,7 +99,7 @@ def outline_circles(machine: Machine) -> np.ndarray:
 def _outline_circles(machine: Machine) -> np.ndarray:
     r1 = tip_circles(machine).r1
     keep = []
-    for side in _sides(machine):
+    for side in _sides(r1[:, 2]):
         pts = sorted(zip(r1[side, 2], r1[side, 0]))
         hull: list[tuple[float, float]] = []
         for p in pts:                                   # monotone chain, upper part
@@ -134,8 +136,9 @@ def _hulls(points: np.ndarray) -> np.ndarray:
     return shapely.convex_hull(shapely.linestrings(np.ascontiguousarray(points)))
 
 
-def _sides(machine: Machine) -> list[np.ndarray]:
-    right = tip_circles(machine).r1[:, 2] >= 0
+def _sides(z: np.ndarray) -> list[np.ndarray]:
+    """Masks of the circles of each head from their axial positions ``z``: right (z >= 0), then left."""
+    right = z >= 0
     return [mask for mask in (right, ~right) if mask.any()]
 
 
@@ -144,9 +147,8 @@ def side_hull_vertices(machine: Machine, H, l_Y, l_S, view=face_view, heading: f
     """Per head (right, then left if mirrored): the vertices of its convex outline at each pose,
     ``(n_poses, M, 2)`` in ``view`` (padded by repeating the last vertex); ``samples`` points per circle."""
     pts = view(tip_points(machine, H, l_Y, l_S, samples), heading)      # (n_poses, K, n_circles, 2)
-    z = outline_circles(machine)[:, 1]
-    sides = [z >= 0, z < 0] if (z < 0).any() and (z >= 0).any() else [np.ones(z.size, bool)]
-    return [_vertices(_hulls(pts[:, :, side].reshape(len(pts), -1, 2))) for side in sides]
+    return [_vertices(_hulls(pts[:, :, side].reshape(len(pts), -1, 2)))
+            for side in _sides(outline_circles(machine)[:, 1])]
 
 
 def outlines(machine: Machine, H, l_Y, l_S, view=face_view, heading: float = 0.0,

@@ -33,15 +33,10 @@ def plan_job(tmp: Path, machine: Machine, section: Section, fmt: str = "csv", th
     scenario = plan.scenario
     t = scenario.time_grid()
     write_table(tmp / "setpoints.csv", "csv", {"t": t, **actuator_states(scenario, t)})
-    stops = plan.waypoints
-    H, l_Y = plan.fit.strokes(stops[:, 0], stops[:, 1])
-    write_table(tmp / "waypoints.csv", "csv", {
-        "t": np.array([leg.t for leg in plan.legs] + [plan.duration]),
-        "kind": [leg.kind for leg in plan.legs] + ["end"], "u": stops[:, 0], "v": stops[:, 1], "H": H,
-        "l_Y": l_Y, "l_S": np.full(len(stops), plan.l_S)})
+    write_table(tmp / "waypoints.csv", "csv", plan.stops())
     run = write_run(tmp, machine, scenario, fmt, "closed-form", threads)
     path = np.concatenate([leg.points for leg in plan.legs])
-    figure_plan_face(areas, f"{machine.name}: plan for {section.name}", path, stops).savefig(
+    figure_plan_face(areas, f"{machine.name}: plan for {section.name}", path, plan.waypoints).savefig(
         tmp / "plan_face.png", dpi=120)
     write_table(tmp / "coverage.csv", "csv", {k: [v] for k, v in areas.summary().items()})
     return PlanReport(plan, areas, run)
