@@ -18,7 +18,7 @@ from roadheader.io.schemas.machine import machine_from_file_data
 from roadheader.io.schemas.section import section_from_file_data
 from roadheader.model import Limits
 from roadheader.motion.simulation import actuator_states
-from roadheader.cutting.workspace import envelope, face_view, head_centre, outlines, section_coverage, tip_points
+from roadheader.cutting.workspace import envelope, face_view, head_centre, outlines, section_coverage
 
 LIMITED = rh.load_machine("transverse-72")
 
@@ -133,6 +133,19 @@ def test_outline_is_the_hull_of_the_tips_by_forward_kinematics():
         assert closed[i].covers(chain)                      # circumscribed
 
 
+def test_clearance_of_cylindrical_heads_is_the_distance_to_the_walls():
+    """Limit case: two cylindrical heads (tip circles of radius 600 mm at z = +-125..+-675) unslewed are two
+    600 x 1200 mm rectangles beside O3, so in a rectangle the clearance is the distance to the nearest wall."""
+    m = cylinder_machine().replace(limits=Limits(H=(-1200.0, 1200.0), l_Y=(1650.0, 2300.0), l_S=(1600.0, 1601.0)))
+    lo, hi = head_centre(m, [0.0, 0.0], [1800.0, 2150.0], [1600.0, 1600.0])[:, 1]    # >= 150 mm of stroke spare
+    floor, width, height = lo - 700.0, 1600.0, hi - lo + 1400.0
+    fit = Fit(m, shapely.box(-width / 2, floor, width / 2, floor + height), 1600.0)
+    v = np.linspace(lo, hi, 41)
+    exact = np.minimum.reduce([np.full_like(v, width / 2 - 675.0), floor + height - (v + 600.0), v - 600.0 - floor])
+    assert fit.clearance(np.zeros_like(v), v) == pytest.approx(exact, abs=1e-6)
+    assert fit.support_height() == pytest.approx(600.0)
+
+
 def test_clearance_sign_agrees_with_shapely_containment():
     """The closed-form support test against shapely on fine outline polygons, at random face positions."""
     sec = load_section("arch-5x4")
@@ -236,7 +249,6 @@ def test_achievable_holds_every_pose_that_fits():
 
 def test_overcut_tolerance_lets_the_head_cross_by_that_much():
     sec = SECTIONS["rect-4.5x3.5"]
-    tol = rh.PlanOptions(overcut_tolerance=20.0, finish=False) if hasattr(rh, "PlanOptions") else None
     from roadheader.cutting.plan_options import PlanOptions
     plan = plan_section(LIMITED, sec, PlanOptions(overcut_tolerance=20.0, finish=False))
     strict = plan_section(LIMITED, sec, PlanOptions(finish=False))
@@ -248,6 +260,5 @@ def test_overcut_tolerance_lets_the_head_cross_by_that_much():
     o3 = face_view(head_centre(LIMITED, act["H"], act["l_Y"], act["l_S"]))
     c = worst.clearance(o3[:, 0], o3[:, 1])
     assert -20.0 <= c.min() < -10.0
-    del tol
 
 
