@@ -21,19 +21,10 @@ import shapely
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import roadheader as rh  # noqa: E402
-from bench_kernel import machine_info  # noqa: E402
+from bench_kernel import best, machine_info  # noqa: E402
 from roadheader.cutting.fit import Fit  # noqa: E402
 from roadheader.cutting.plan import plan_areas, plan_section  # noqa: E402
 from roadheader.cutting.workspace import outlines  # noqa: E402
-
-
-def best(f, repeat: int) -> float:
-    times = []
-    for _ in range(repeat):
-        start = time.perf_counter()
-        f()
-        times.append(time.perf_counter() - start)
-    return min(times)
 
 
 def main():

@@ -2,8 +2,8 @@
 
     python docs/figures.py
 
-Each is what a command writes, on the presets: the body frames, the cutting cycle's loads and dynamics, and the
-lacing study (which runs the study on a local Dask cluster).
+Each is what a command writes, on the presets: the body frames, the cutting cycle's loads and dynamics, the plan
+of arch-5x4, and the lacing study (which runs the study on a local Dask cluster).
 """
 
 from __future__ import annotations
@@ -32,12 +32,15 @@ def main() -> None:
         subprocess.run(run + ["dynamics", "-m", "transverse-72", "-s", "cutting-cycle", "-r", "sandstone-60",
                               "-o", f"{tmp}/dynamics.parquet"], check=True)
         subprocess.run(run + ["sweep", "lacing-72", "-o", f"{tmp}/sweep"], check=True)
+        subprocess.run(run + ["plan", "-m", "transverse-72", "--section", "arch-5x4", "-o", f"{tmp}/plan"], check=True)
         for src, name in ((f"{tmp}/loads/loads_torque_power.png", "loads_torque_power.png"),
                           (f"{tmp}/loads/loads_depth_force.png", "loads_depth_force.png"),
                           (f"{tmp}/loads/loads_face.png", "loads_face.png"),
                           (f"{tmp}/loads/loads_lacing.png", "loads_lacing.png"),
                           (f"{tmp}/dynamics_forces.png", "dynamics_forces.png"),
-                          (f"{tmp}/sweep/sweep.png", "sweep.png"), (f"{tmp}/sweep/pareto.png", "pareto.png")):
+                          (f"{tmp}/sweep/sweep.png", "sweep.png"), (f"{tmp}/sweep/pareto.png", "pareto.png"),
+                          (f"{tmp}/plan/plan_face.png", "plan_face.png"),
+                          (f"{tmp}/plan/plan_motion.png", "plan_motion.png")):
             shutil.copy(src, IMAGES / name)
 
 

@@ -9,7 +9,7 @@ import shapely
 
 import roadheader as rh
 from roadheader.cutting.fit import Fit, achievable
-from roadheader.cutting.plan import _worst_clearance, plan_areas, plan_section, sync_move
+from roadheader.cutting.plan import _finish, _worst_clearance, plan_areas, plan_section, sync_move
 from roadheader.cutting.section import Section, polygon, trapezoid
 from roadheader.cutting.timing import path_moves
 from roadheader.cutting.section import arch
@@ -70,7 +70,7 @@ def test_workspace_needs_limits():
 def test_section_inside_the_envelope_is_fully_covered():
     cov = section_coverage(LIMITED, load_section("rect-4.5x3.5"))
     assert cov.summary()["reached_fraction"] == pytest.approx(1.0, abs=1e-3)
-    assert cov.floor == pytest.approx(envelope(LIMITED, l_S=1700.0).bounds[1])   # where plan puts it
+    assert cov.floor == pytest.approx(envelope(LIMITED, l_S=2000.0).bounds[1])   # where plan puts it: full extension
 
 
 def cylinder_machine():
@@ -186,6 +186,24 @@ def test_path_move_derivatives_and_limits():
         assert m.evaluate(np.array([0.0]))[0][0] == pytest.approx(q[k][0])
         assert m.evaluate(np.array([T + 3.0]))[0][0] == pytest.approx(q[k][-1])
         assert m.evaluate(np.array([T + 3.0]))[1][0] == 0.0
+
+
+@pytest.mark.parametrize("pieces, length", [
+    ([[[0, 500], [1000, 500]]], 4000.0),                      # only two points traced: once round
+    ([[[1000, 0], [1000, 1000]]], 3000.0),                    # a side traced, ending at its corner
+    ([[[1000, 0], [1000, 1000]], [[1000, 1000], [1000, 500]]], 3500.0),   # ... ending half-way down it
+    ([[[0, 0], [1000, 0]], [[1000, 0], [1000, 1000]], [[1000, 1000], [0, 1000]], [[0, 1000], [0, 0]]], None),
+])
+def test_finish_is_the_shortest_walk_over_what_is_left(pieces, length):
+    """On a 1 m square, against the walks worked by hand: every untraced part taken in, no longer than needed."""
+    ring = shapely.LinearRing([(0, 0), (1000, 0), (1000, 1000), (0, 1000)])
+    walk = _finish(ring, [("pass", np.array(p, dtype=float)) for p in pieces])
+    if length is None:
+        assert walk is None
+        return
+    assert np.hypot(*np.diff(walk, axis=0).T).sum() == pytest.approx(length, abs=10.0)
+    traced = shapely.union_all([shapely.LineString(p) for p in pieces] + [shapely.LineString(walk)])
+    assert traced.buffer(1.0).covers(ring)
 
 
 SECTIONS = {

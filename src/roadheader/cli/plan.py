@@ -28,4 +28,4 @@ def plan_cmd(machine_spec: str, section_spec: str, out_dir: Path, fmt: str, thre
     for line in plan_lines(report, section, machine):
         echo(line)
     echo(f"  wrote {out_dir}/setpoints.csv (fk input), waypoints.csv, results.{fmt}, pick_extremes.csv, "
-         f"coverage.csv, plan_face.png and the run figures")
+         f"coverage.csv, plan_face.png, plan_motion.png")

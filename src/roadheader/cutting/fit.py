@@ -24,6 +24,7 @@ the head touches the line or an actuator its end stop.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import contourpy
@@ -43,6 +44,8 @@ CUT_SAMPLES = 720
 #: Clearance (mm) beyond which a pose's coarse outline may stand for its true one: its polygon's corners
 #: stick out by 1 mm at most.
 INTERIOR = 50.0
+#: Sleeve strokes (evenly over limits.l_S) of the achievable area with the sleeve free.
+SLEEVE_SAMPLES = 3
 #: Default spacing of the grid the fit region is traced on, mm.
 SPACING = 25.0
 #: Clearance standing for "unreachable" (mm), below any stroke margin.
@@ -175,6 +178,14 @@ def achievable(fit: Fit, spacing: float = SPACING):
         pieces.append(_pair_hulls(fit, a[fine & ~far], b[fine & ~far], CUT_SAMPLES))
         pieces.append(_pair_hulls(fit, a[far], b[far], THETA3_SAMPLES))
     return shapely.union_all(np.concatenate(pieces)).intersection(fit.section)
+
+
+def achievable_free_sleeve(fit: Fit, samples: int = SLEEVE_SAMPLES):
+    """:func:`achievable` with the sleeve free: the union over ``samples`` strokes across ``limits.l_S`` and
+    ``fit.l_S`` (shapely geometry, mm^2) -- what holding the sleeve at one stroke gives away."""
+    sleeve = require_limits(fit.machine, "planning")[2]
+    strokes = np.union1d(np.linspace(*sleeve, samples), [fit.l_S])
+    return shapely.union_all([achievable(dataclasses.replace(fit, l_S=float(l_S))) for l_S in strokes])
 
 
 def _pair_hulls(fit: Fit, a: np.ndarray, b: np.ndarray, samples: int) -> np.ndarray:

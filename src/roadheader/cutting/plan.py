@@ -8,11 +8,12 @@ sleeve at ``l_S``.
 
 1. **S-sweep.**  Horizontal passes cross the region at heights ``step`` apart or less, from the floor up (or
    the roof down), alternating direction; on a pass only the slew moves (height depends on theta2 and l_S).
+   With the finish on, the lowest and highest passes are left out: the finish traces those edges itself.
 2. **Along the line between passes.**  From the end of a pass to the start of the next, O3 follows the
    region's edge, so the head slides along the wall instead of cutting into it.
 3. **Contour finish** (``finish``).  Then O3 follows the parts of the region's edge that the sweep has not
-   traced -- the wall between the other pairs of passes, an arch's roof -- by the shortest walk along the
-   edge that takes them all in.
+   traced -- floor, roof, an arch's crown, the wall between the other pairs of passes -- by the shortest
+   walk along the edge that takes them all in (:func:`_finish`).
 4. **Blended moves.**  The path is cut only at its sharp corners (a turn of more than ``CORNER`` between
    ``STEP`` mm samples); along each piece the actuators follow the time-optimal law within their rate and
    acceleration limits (:mod:`~roadheader.cutting.timing`), passing through the samples without stopping.
@@ -20,8 +21,9 @@ sleeve at ``l_S``.
 The plan is checked on its own simulated run: the clearance at every time step of ``dt`` is at least
 ``-overcut_tolerance`` (else the path is traced again with 4x the standoff, up to 3 times, then
 :class:`PlanError`).  :func:`plan_areas` gives the areas: section, achievable, cut, uncut, over-cut.
-:attr:`Plan.plain_duration` is the time the same passes take as a plain S-sweep, every waypoint a stop and
-the moves between passes on the lift alone (the planner before the finish and the blending).
+:attr:`Plan.plain_duration` is the time a plain S-sweep over all the levels takes, a stop at every pass end
+and the moves between passes on the lift alone (the planner before the finish and the blending; it
+over-cuts in those moves and leaves scallops along the walls).
 """
 
 from __future__ import annotations
@@ -105,7 +107,7 @@ class Leg:
 class Plan:
     """A planned cut: its ``legs`` in order; ``scenario`` the setpoints as a runnable scenario; ``region``
     where O3 was kept (face view); ``fit`` the head against the placed design outline; ``section`` that
-    outline; ``floor`` (mm); ``plain_duration`` (s) the same passes as a plain S-sweep; ``standoff`` (mm)
+    outline; ``floor`` (mm); ``plain_duration`` (s) a plain S-sweep over all the levels; ``standoff`` (mm)
     the clearance the path was traced at.  The sleeve stroke and heading are the fit's."""
 
     legs: tuple[Leg, ...]
@@ -199,26 +201,27 @@ def _plan_at(section, options, fit, placed, floor, standoff) -> Plan:
     levels = np.linspace(lo + 1e-6, hi - 1e-6, n_pass) if n_pass > 1 else np.array([(lo + hi) / 2])
     if options.start == "roof":
         levels = levels[::-1]
-    pieces: list[tuple[str, np.ndarray]] = []
+    passes = []
     for v in levels:
         cut = area.intersection(shapely.LineString([(area.bounds[0] - 1, v), (area.bounds[2] + 1, v)]))
         lines = [g for g in shapely.get_parts(cut) if g.geom_type == "LineString" and g.length > 0]
-        if not lines:
-            continue
-        ends = sorted(np.asarray(max(lines, key=lambda g: g.length).coords)[[0, -1]].tolist())
-        if sum(k == "pass" for k, _ in pieces) % 2:
-            ends = ends[::-1]
-        if pieces:
-            pieces.append(("along", _along(ring, pieces[-1][1][-1], ends[0])))
-        pieces.append(("pass", np.array(ends)))
-    if not pieces:
+        if lines:
+            ends = sorted(np.asarray(max(lines, key=lambda g: g.length).coords)[[0, -1]].tolist())
+            passes.append(np.array(ends[::-1] if len(passes) % 2 else ends))
+    if not passes:
         raise InputError(f"{section.source}: no pass fits inside the section with margin {options.margin:g} mm")
+    limits = {"H": (options.H.rate, options.H.accel), "l_Y": (options.l_Y.rate, options.l_Y.accel)}
+    plain = _plain_duration(fit, passes, limits)
+    if options.finish and len(passes) > 2:
+        passes = passes[1:-1]            # the finish traces the region's floor and roof edges itself
+    pieces: list[tuple[str, np.ndarray]] = [("pass", passes[0])]
+    for p in passes[1:]:
+        pieces += [("along", _along(ring, pieces[-1][1][-1], p[0])), ("pass", p)]
     if options.finish:
         finish = _finish(ring, pieces)
         if finish is not None:
             pieces.append(("finish", finish))
     legs, t = [], 0.0
-    limits = {"H": (options.H.rate, options.H.accel), "l_Y": (options.l_Y.rate, options.l_Y.accel)}
     for kind, points in pieces:
         for part in _split_at_corners(points):
             if legs:
@@ -234,9 +237,7 @@ def _plan_at(section, options, fit, placed, floor, standoff) -> Plan:
     scenario = Scenario(f"plan {section.name}", max(t, options.dt), options.dt,
                         {**profiles, "l_S": ConstantRate(start=fit.l_S), "theta3": ConstantRate(rate=options.omega3)},
                         source=f"plan of {section.source}")
-    passes = [p for k, p in pieces if k == "pass"]
-    return Plan(tuple(leg for leg, _ in legs), scenario, region, fit, placed, floor, options,
-                _plain_duration(fit, passes, limits), standoff)
+    return Plan(tuple(leg for leg, _ in legs), scenario, region, fit, placed, floor, options, plain, standoff)
 
 
 def _along(ring: shapely.LinearRing, a, b) -> np.ndarray:
@@ -261,34 +262,37 @@ def _arc(ring: shapely.LinearRing, start: float, length: float) -> np.ndarray:
 
 def _finish(ring: shapely.LinearRing, pieces) -> np.ndarray | None:
     """The shortest walk along ``ring`` from the path's end that takes in every part of it the path has not
-    traced (``(n, 2)`` points), or None when nothing is left."""
+    traced (``(n, 2)`` points), or None when nothing is left.
+
+    With the open samples at distances ``d`` ahead of the start (sorted, along the ring), a walk leaves out
+    one stretch between neighbours ``d_k`` and ``d_k+1`` (or before the first, or after the last): it goes
+    ahead to ``d_k`` and back round to ``d_k+1``, or the other way first, at ``2 f + b`` or ``f + 2 b`` with
+    ``f = d_k`` and ``b = L - d_k+1``.  The least of these is the shortest walk.
+    """
     L = ring.length
     n = max(int(np.ceil(L / STEP)), 8)
     s = np.arange(n) * (L / n)
-    samples = shapely.line_interpolate_point(ring, s)
     path = shapely.MultiLineString([shapely.LineString(p) for _, p in pieces if len(p) > 1])
-    open_ = shapely.distance(samples, path) > TRACED
+    open_ = shapely.distance(shapely.line_interpolate_point(ring, s), path) > TRACED
     if not open_.any():
         return None
     here = ring.project(shapely.Point(pieces[-1][1][-1]))
-    # Walk one way round, or go one way and come back: each choice leaves out one traced gap of the ring.
-    idx = np.flatnonzero(open_)
-    first, last = s[idx[0]], s[idx[-1]]
-    gaps = [(s[i], s[j]) for i, j in zip(idx[:-1], idx[1:]) if j > i + 1] + [(last, first + L)]
-    best = None
-    for g0, g1 in gaps:                   # the walk covers [g1, g0 + L] (mod L): from g1 round to g0
-        a, b = g1 % L, (g0 - g1) % L      # arc start and length
-        to_a, to_b = (a - here) % L, (here - (a + b)) % L
-        to_a, to_b = min(to_a, L - to_a), min(to_b, L - to_b)
-        for cost, order in ((to_a + b, "ab"), (to_b + b, "ba")):
-            if best is None or cost < best[0]:
-                best = (cost, a, b, order)
-    _, a, b, order = best
-    arc = _arc(ring, a, b)
-    if order == "ba":
-        arc = arc[::-1]
-    lead = _along(ring, pieces[-1][1][-1], arc[0])
-    return np.concatenate([lead, arc[1:]]) if len(lead) > 1 else arc
+    d = np.concatenate([[0.0], np.sort((s[open_] - here) % L), [L]])
+    # An open sample stands for the stretch up to its neighbours: the walk goes one sample spacing past the
+    # last ones it takes in (not past the start or into the next open sample).
+    ds = L / n
+    ahead = np.concatenate([[0.0], np.minimum(d[1:-1] + ds, d[2:])])
+    behind = L - np.concatenate([np.maximum(d[1:-1] - ds, d[:-2]), [L]])
+    costs = np.concatenate([2 * ahead + behind, ahead + 2 * behind])
+    k = int(np.argmin(costs))
+    f, b = ahead[k % ahead.size], behind[k % ahead.size]
+    first_ahead = k < ahead.size
+    if first_ahead:                                   # ahead by f, then back round by f + b
+        walk = [_arc(ring, here, f), _arc(ring, (here - b) % L, b + f)[::-1]]
+    else:                                             # back by b, then ahead round by b + f
+        walk = [_arc(ring, (here - b) % L, b)[::-1], _arc(ring, (here - b) % L, b + f)]
+    walk = [w for w in walk if len(w) > 1 and np.hypot(*np.diff(w, axis=0).T).sum() > MIN_GAP]
+    return np.concatenate([walk[0]] + [w[1:] for w in walk[1:]]) if walk else None
 
 
 def _split_at_corners(points: np.ndarray) -> list[np.ndarray]:

@@ -33,7 +33,7 @@ class RateLimits:
 class PlanOptions:
     """``margin``: how far inside the design outline the head stays; ``step``: the largest height between
     passes (None: 0.8 x the head outline's height); ``start``: "floor" (passes upwards) or "roof";
-    ``l_S``: the sleeve stroke while sweeping (None: the middle of limits.l_S); ``overcut_tolerance``: how
+    ``l_S``: the sleeve stroke while sweeping (None: the full extension, limits.l_S max); ``overcut_tolerance``: how
     far the head outline may cross the design line at any instant of the run, mm (0: never);
     ``standoff``: the clearance the path keeps from the line (+ tolerance), mm, so that the motion between
     its samples cannot cross it (checked on the run, and quadrupled when it does); ``finish``: trace the

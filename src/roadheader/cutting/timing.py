@@ -27,6 +27,8 @@ LIMIT_MARGIN = 0.999
 CHECKS_PER_KNOT = 16
 #: The checked law keeps this fraction below the limits.
 SLACK = 1e-3
+#: The fewest grid points (rest to rest needs an accelerating and a decelerating interval at least).
+MIN_GRID = 8
 #: The most grid points of one path's parameterization.
 MAX_GRID = 4000
 
@@ -48,7 +50,7 @@ def path_moves(q: dict[str, np.ndarray], s: np.ndarray, limits: dict[str, tuple[
     path = toppra.SplineInterpolator(s, Q)
     rate = LIMIT_MARGIN * np.array([limits[k][0] for k in names])
     accel = LIMIT_MARGIN * np.array([limits[k][1] for k in names])
-    grid = s if s.size <= MAX_GRID else np.linspace(s[0], s[-1], MAX_GRID)
+    grid = s if MIN_GRID <= s.size <= MAX_GRID else np.linspace(0.0, 1.0, min(max(s.size, MIN_GRID), MAX_GRID))
     problem = toppra.algorithm.TOPPRA(
         [toppra.constraint.JointVelocityConstraint(np.stack([-rate, rate], axis=-1)),
          toppra.constraint.JointAccelerationConstraint(np.stack([-accel, accel], axis=-1))],

@@ -213,9 +213,11 @@ def head_centre(machine: Machine, H, l_Y, l_S) -> np.ndarray:
 
 
 def plan_sleeve(machine: Machine, options: PlanOptions, source: str = "(in memory)") -> float:
-    """The sleeve stroke the plan holds (mm): ``options.l_S``, else the middle of ``limits.l_S``."""
+    """The sleeve stroke the plan holds (mm): ``options.l_S``, else the full extension ``limits.l_S[1]``, where
+    the boom reaches furthest (on transverse-72 the achievable area is then 0.06-0.09 % larger than at the
+    middle stroke, and as large as with the sleeve free: see ``roadheader coverage``)."""
     sleeve = require_limits(machine, "planning")[2]
-    l_S = options.l_S if options.l_S is not None else (sleeve[0] + sleeve[1]) / 2
+    l_S = options.l_S if options.l_S is not None else sleeve[1]
     if not sleeve[0] <= l_S <= sleeve[1]:
         raise InputError(f"{source}: plan.l_S = {l_S:g} mm is outside limits.l_S = [{sleeve[0]:g}, {sleeve[1]:g}]")
     return l_S
@@ -243,7 +245,8 @@ class Coverage:
     """A design section against the head's reach, face view (shapely geometries, mm; areas mm^2).
 
     ``section`` the placed design outline, ``cut`` what the head reaches over its strokes (the envelope),
-    ``achievable`` what it can cut without over-cut (:func:`~roadheader.cutting.fit.achievable`);
+    ``achievable`` what it can cut without over-cut (:func:`~roadheader.cutting.fit.achievable`) at the
+    plan's sleeve stroke, ``achievable_free`` with the sleeve free;
     ``covered = section & cut``, ``uncovered = section - cut``, ``beyond = cut - section``: reach beyond the
     line, which a plan never cuts (an over-cut is what a plan's run cuts beyond it).
     """
@@ -252,6 +255,7 @@ class Coverage:
     cut: object
     floor: float
     achievable: object = None
+    achievable_free: object = None
 
     @property
     def covered(self):
@@ -268,7 +272,8 @@ class Coverage:
     def summary(self) -> dict[str, float]:
         """Areas in m^2 and the reached fraction of the section."""
         a = self.section.area
-        out = {"section_m2": a / 1e6, "achievable_m2": self.achievable.area / 1e6 if self.achievable is not None
-               else float("nan"), "reached_m2": self.covered.area / 1e6, "unreached_m2": self.uncovered.area / 1e6,
+        area = lambda g: g.area / 1e6 if g is not None else float("nan")  # noqa: E731
+        out = {"section_m2": a / 1e6, "achievable_m2": area(self.achievable),
+               "achievable_free_sleeve_m2": area(self.achievable_free), "reached_m2": self.covered.area / 1e6, "unreached_m2": self.uncovered.area / 1e6,
                "beyond_m2": self.beyond.area / 1e6, "reached_fraction": self.covered.area / a}
         return out

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..cutting.fit import Fit, achievable
+from ..cutting.fit import Fit, achievable, achievable_free_sleeve
 from ..cutting.section import Section
 from ..cutting.workspace import Coverage, envelope, head_centre_reach, plan_sleeve, section_floor, side_view
 from ..io.tables import write_table
@@ -21,7 +21,8 @@ def coverage_job(tmp: Path, machine: Machine, section: Section) -> Coverage:
     placed = section.placed(floor)
     fit = Fit(machine, placed, plan_sleeve(machine, section.options, section.source), section.heading,
               section.options.overcut_tolerance)
-    cov = Coverage(placed, envelope(machine, heading=section.heading), floor, achievable(fit))
+    cov = Coverage(placed, envelope(machine, heading=section.heading), floor, achievable(fit),
+                   achievable_free_sleeve(fit))
     side_env = envelope(machine, view=side_view, heading=section.heading)
     reach = head_centre_reach(machine, heading=section.heading)
     side_reach = head_centre_reach(machine, view=side_view, heading=section.heading)
@@ -39,5 +40,7 @@ def coverage_lines(cov: Coverage) -> list[str]:
 
     s = cov.summary()
     return [area_line(s, cov.floor),
+            f"  with the sleeve free over limits.l_S: {s['achievable_free_sleeve_m2']:.4f} m^2 "
+            f"({1e4 * (s['achievable_free_sleeve_m2'] / s['achievable_m2'] - 1):+.1f} per 10 000)",
             f"  the head reaches {100 * s['reached_fraction']:.3f}% of the section over its strokes, and "
             f"{s['beyond_m2']:.4f} m^2 beyond the line (reach, not cut: a plan never goes there)"]

@@ -12,8 +12,10 @@ from ..cutting.plan import Plan, PlanAreas, plan_areas, plan_section
 from ..cutting.section import Section
 from ..io.tables import write_table
 from ..model.machine import Machine
-from ..motion.simulation import actuator_states
-from .simulate import RunReport, write_run
+from ..cutting.workspace import face_view, head_centre
+from ..model.picks import Picks
+from ..motion.simulation import actuator_states, decimated_times, simulate
+from .simulate import PLOT_MAX_STATES, RunReport, write_run
 
 
 @dataclass
@@ -24,8 +26,8 @@ class PlanReport:
 
 
 def plan_job(tmp: Path, machine: Machine, section: Section, fmt: str = "csv", threads: int = 1) -> PlanReport:
-    """Plan ``section`` and write ``setpoints.csv``, ``waypoints.csv``, the run's results and figures,
-    ``plan_face.png`` and ``coverage.csv`` into ``tmp``."""
+    """Plan ``section`` and write ``setpoints.csv``, ``waypoints.csv``, the run's results and
+    ``pick_extremes.csv``, ``plan_face.png``, ``plan_motion.png`` and ``coverage.csv`` into ``tmp``."""
     from ..viz.plots import figure_plan_face
 
     plan = plan_section(machine, section)
@@ -34,12 +36,46 @@ def plan_job(tmp: Path, machine: Machine, section: Section, fmt: str = "csv", th
     t = scenario.time_grid()
     write_table(tmp / "setpoints.csv", "csv", {"t": t, **actuator_states(scenario, t)})
     write_table(tmp / "waypoints.csv", "csv", plan.stops())
-    run = write_run(tmp, machine, scenario, fmt, "closed-form", threads)
+    run = write_run(tmp, machine, scenario, fmt, "closed-form", threads, figures=False)
+    motion_figure(tmp / "plan_motion.png", machine, plan, f"{machine.name}: plan for {section.name}")
     path = np.concatenate([leg.points for leg in plan.legs])
     figure_plan_face(areas, f"{machine.name}: plan for {section.name}", path, plan.waypoints).savefig(
         tmp / "plan_face.png", dpi=120)
     write_table(tmp / "coverage.csv", "csv", {k: [v] for k, v in areas.summary().items()})
     return PlanReport(plan, areas, run)
+
+
+def named_picks(machine: Machine) -> Machine:
+    """The machine with only a few picks to show by name: on each head the outermost pick (largest |r1_z|) and
+    the pick on the largest circle."""
+    r1, names = machine.r1, machine.pick_names
+    rho = np.hypot(r1[:, 0], r1[:, 1])
+    keep: list[int] = []
+    for side in (r1[:, 2] >= 0, r1[:, 2] < 0):
+        idx = np.flatnonzero(side)
+        if idx.size:
+            keep += [int(idx[np.argmax(np.abs(r1[idx, 2]))]), int(idx[np.argmax(rho[idx])])]
+    keep = sorted(set(keep))
+    return machine.replace(picks=Picks.explicit(tuple(names[i] for i in keep), r1[keep]), head=None)
+
+
+def motion_figure(path: Path, machine: Machine, plan: Plan, title: str) -> None:
+    """``plan_motion.png``: the plan's run over time (:func:`~roadheader.viz.plots.figure_plan_motion`), from at
+    most PLOT_MAX_STATES states."""
+    from ..viz.plots import figure_plan_motion, save_figure
+
+    s = plan.scenario
+    t = decimated_times(s.n_states, s.dt, PLOT_MAX_STATES)
+    act = actuator_states(s, t)
+    o3 = face_view(head_centre(machine, act["H"], act["l_Y"], act["l_S"]), plan.heading)
+    few = named_picks(machine)
+    speed = simulate(few, s, t=t).result["speed"]
+    o = plan.options
+    limits = {"H": (o.H.rate, o.H.accel), "l_Y": (o.l_Y.rate, o.l_Y.accel)}
+    fig = figure_plan_motion(t, act, o3, [(leg.kind, leg.t, leg.T) for leg in plan.legs], limits,
+                             dict(zip(few.pick_names, speed.T)), title)
+    save_figure(fig, path, drawn=f"drawn from {t.size} of the run's {s.n_states} states" if t.size < s.n_states
+                else None)
 
 
 def plan_lines(report: PlanReport, section: Section, machine: Machine) -> list[str]:
@@ -49,8 +85,8 @@ def plan_lines(report: PlanReport, section: Section, machine: Machine) -> list[s
              f"sleeve at l_S = {plan.l_S:g} mm, margin {plan.options.margin:g} mm, over-cut tolerance "
              f"{plan.options.overcut_tolerance:g} mm",
              f"  cutting time {plan.duration:.1f} s (passes {kinds['pass']:.1f}, along the line between them "
-             f"{kinds['along']:.1f}, contour finish {kinds['finish']:.1f}); the same passes as a plain S-sweep: "
-             f"{plan.plain_duration:.1f} s",
+             f"{kinds['along']:.1f}, contour finish {kinds['finish']:.1f}); a plain S-sweep (a stop at every pass "
+             f"end, the lift alone between passes) takes {plan.plain_duration:.1f} s",
              area_line(a, plan.floor),
              f"  cut {a['cut_m2']:.4f} m^2 = {100 * a['cut_of_achievable']:.3f}% of the achievable area; uncut "
              f"{a['uncut_m2']:.4f} m^2; over-cut {a['overcut_m2']:.4f} m^2"]

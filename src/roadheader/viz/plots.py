@@ -298,6 +298,41 @@ def figure_plan_face(areas, title: str, path: np.ndarray, stops: np.ndarray) -> 
                         f"{s['overcut_m2']:.4f} m^2, {s['cutting_time_s']:.0f} s")
 
 
+#: Background colours of a plan's legs in its time series.
+LEG_COLOURS = {"pass": "#e8f1fa", "along": "#fdf1dc", "finish": "#e6f4e6"}
+
+
+def figure_plan_motion(t: np.ndarray, actuators: dict[str, np.ndarray], o3: np.ndarray, legs, limits,
+                       speeds: dict[str, np.ndarray], title: str) -> Figure:
+    """A plan's run over time, readable with any number of picks: the slew and lift strokes (mm) and rates
+    (mm/s, with their limits dashed), the head centre O3 in the face view (u, v mm) and the tip speed (mm/s)
+    of a few named picks; the background says which leg (pass, along the line, finish) is running.
+    ``legs``: (kind, start s, duration s); ``limits``: actuator -> (rate, accel)."""
+    fig = Figure(figsize=(10, 10))
+    axes = fig.subplots(4, 1, sharex=True)
+    for i, ax in enumerate(axes):
+        for kind, start, T in legs:
+            ax.axvspan(start, start + T, color=LEG_COLOURS[kind], lw=0, label=f"{kind} leg" if i == 0 else None)
+    for k, colour in (("H", "C0"), ("l_Y", "C3")):
+        axes[0].plot(t, actuators[k], color=colour, lw=1.2, label=k)
+        axes[1].plot(t, actuators[f"{k}_dot"], color=colour, lw=1.2, label=f"{k} rate")
+        for sign in (-1, 1):
+            axes[1].axhline(sign * limits[k][0], color=colour, lw=0.8, ls="--")
+    axes[0].set_ylabel("stroke (mm)")
+    axes[1].set_ylabel("rate (mm/s)")
+    axes[2].plot(t, o3[:, 0], color="C2", lw=1.2, label="u (lateral)")
+    axes[2].plot(t, o3[:, 1], color="C4", lw=1.2, label="v (height)")
+    axes[2].set_ylabel("O3, face view (mm)")
+    for name, v in speeds.items():
+        axes[3].plot(t, v, lw=1.0, label=f"pick {name}")
+    axes[3].set_ylabel("tip speed (mm/s)")
+    for ax in axes:
+        handles, labels = ax.get_legend_handles_labels()
+        unique = dict(zip(labels, handles))
+        ax.legend(unique.values(), unique.keys(), fontsize="x-small", ncol=3, loc="upper right")
+    return _finish(fig, axes[:, None], title)
+
+
 def figure_side_view(side_envelope, side_reach, section_height: tuple[float, float], title: str) -> Figure:
     """Side view (mm; x forward along the tunnel, y up): what the head sweeps and where O3 can go, with the
     section's floor and roof."""
