@@ -36,7 +36,8 @@ MAX_GRID = 4000
 def path_moves(q: dict[str, np.ndarray], s: np.ndarray, limits: dict[str, tuple[float, float]],
                t_start: float = 0.0) -> tuple[dict[str, PathMove], float]:
     """One :class:`~roadheader.motion.profiles.PathMove` per actuator of ``q`` (name -> ``(n,)`` strokes at the
-    increasing path samples ``s``, any unit: it is scaled to [0, 1]), starting at ``t_start`` (s), and the move's duration (s).
+    increasing path samples ``s``, any unit: it is scaled to [0, 1]), starting at ``t_start`` (s), and the
+    move's duration (s).
     ``limits`` maps each name to its (rate mm/s, accel mm/s^2)."""
     import toppra
     import toppra.algorithm

@@ -273,7 +273,7 @@ class Coverage:
         """Areas in m^2 and the reached fraction of the section."""
         a = self.section.area
         area = lambda g: g.area / 1e6 if g is not None else float("nan")  # noqa: E731
-        out = {"section_m2": a / 1e6, "achievable_m2": area(self.achievable),
-               "achievable_free_sleeve_m2": area(self.achievable_free), "reached_m2": self.covered.area / 1e6, "unreached_m2": self.uncovered.area / 1e6,
+        return {"section_m2": a / 1e6, "achievable_m2": area(self.achievable),
+               "achievable_free_sleeve_m2": area(self.achievable_free), "reached_m2": self.covered.area / 1e6,
+               "unreached_m2": self.uncovered.area / 1e6,
                "beyond_m2": self.beyond.area / 1e6, "reached_fraction": self.covered.area / a}
-        return out

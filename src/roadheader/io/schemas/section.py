@@ -80,7 +80,8 @@ class _PlanFile(Strict):
     step: float | None = Field(None, description="largest height between passes, mm (default: 0.8 x the head "
                                                  "outline's height)")
     start: Literal["floor", "roof"] = Field("floor", description='"floor" (passes upwards) or "roof"')
-    l_S: float | None = Field(None, description="sleeve stroke while sweeping, mm (default: the full extension, limits.l_S max)")
+    l_S: float | None = Field(None, description="sleeve stroke while sweeping, mm (default: the full extension, "
+                                                "limits.l_S max)")
     overcut_tolerance: float = Field(0.0, description="how far the head outline may cross the design line at any "
                                                       "instant of the run, mm >= 0 (0: never)")
     standoff: float = Field(0.1, description="clearance the planned path keeps from the line (+ tolerance), mm > 0")
