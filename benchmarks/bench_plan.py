@@ -3,7 +3,7 @@ the time each stage of a plan takes.
 
     python benchmarks/bench_plan.py [--short]
 
-The closed-form clearance (:class:`roadheader.cutting.fit.Fit`) and the reference it replaced -- the head
+The closed-form clearance (:class:`roadheader.planning.fit.Fit`) and the reference it replaced -- the head
 outline as a circumscribed polygon (48 points per circle) tested with ``shapely.covers`` -- are timed on the
 same random face positions in one run, and must agree on which fit (away from the tie).  Then the stages of
 planning ``rect-4.5x3.5`` and ``arch-5x4`` with ``transverse-72``: the fit region, the plan (paths, time
@@ -22,9 +22,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import roadheader as rh  # noqa: E402
 from bench_kernel import best, machine_info  # noqa: E402
-from roadheader.cutting.fit import Fit  # noqa: E402
-from roadheader.cutting.plan import plan_areas, plan_section  # noqa: E402
-from roadheader.cutting.workspace import outlines  # noqa: E402
+from roadheader.planning.fit import Fit  # noqa: E402
+from roadheader.planning.plan import plan_areas, plan_section  # noqa: E402
+from roadheader.planning.workspace import outlines  # noqa: E402
 
 
 def main():

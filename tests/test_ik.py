@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 import roadheader as rh
 from samples import with_picks
 from roadheader.kinematics.inverse import UnreachableTargetError, face_inverse, inverse, pick_point
-from roadheader.cutting.workspace import face_view, head_centre
+from roadheader.planning.workspace import face_view, head_centre
 from strategies import machines, states
 
 PAPER = rh.load_machine("paper-2016")

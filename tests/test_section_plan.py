@@ -8,17 +8,17 @@ import pytest
 import shapely
 
 import roadheader as rh
-from roadheader.cutting.fit import Fit, achievable
-from roadheader.cutting.plan import _finish, _worst_clearance, plan_areas, plan_section, sync_move
-from roadheader.cutting.section import Section, polygon, trapezoid
-from roadheader.cutting.timing import path_moves
-from roadheader.cutting.section import arch
+from roadheader.planning.fit import Fit, achievable
+from roadheader.planning.plan import _finish, _worst_clearance, plan_areas, plan_section, sync_move
+from roadheader.planning.section import Section, polygon, trapezoid
+from roadheader.planning.timing import path_moves
+from roadheader.planning.section import arch
 from roadheader.io.loaders import load_section
 from roadheader.io.schemas.machine import machine_from_file_data
 from roadheader.io.schemas.section import section_from_file_data
 from roadheader.model import Limits
 from roadheader.motion.simulation import actuator_states
-from roadheader.cutting.workspace import envelope, face_view, head_centre, outlines, section_coverage
+from roadheader.planning.workspace import envelope, face_view, head_centre, outlines, section_coverage
 
 LIMITED = rh.load_machine("transverse-72")
 
@@ -267,7 +267,7 @@ def test_achievable_holds_every_pose_that_fits():
 
 def test_overcut_tolerance_lets_the_head_cross_by_that_much():
     sec = SECTIONS["rect-4.5x3.5"]
-    from roadheader.cutting.plan_options import PlanOptions
+    from roadheader.planning.plan_options import PlanOptions
     plan = plan_section(LIMITED, sec, PlanOptions(overcut_tolerance=20.0, finish=False))
     strict = plan_section(LIMITED, sec, PlanOptions(finish=False))
     assert _worst_clearance(plan) >= 0.0

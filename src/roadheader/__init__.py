@@ -9,7 +9,8 @@ Layout (imports flow one way, from the model outwards):
 - :mod:`roadheader.model` -- rotations, geometry, picks and heads, limits, mass properties
 - :mod:`roadheader.kinematics` -- the loop, the chain of links, the compiled kernel, forward and inverse
 - :mod:`roadheader.motion` -- motion profiles, scenarios, simulation
-- :mod:`roadheader.cutting` -- sections, workspace, planning, rock, cutting loads
+- :mod:`roadheader.planning` -- sections, workspace, the head's clearance, plans with no over-cut
+- :mod:`roadheader.cutting` -- rock, the rock surface, the cutting kernel, cutting loads
 - :mod:`roadheader.dynamics` -- inverse dynamics of the cutting part
 - :mod:`roadheader.sweeps` -- design studies on Dask
 - :mod:`roadheader.io` -- file schemas, presets, tables, atomic outputs
@@ -39,8 +40,8 @@ _WHERE = {
     **dict.fromkeys(("UnreachableTargetError", "inverse"), "roadheader.kinematics.inverse"),
     **dict.fromkeys(("Scenario",), "roadheader.motion.scenario"),
     **dict.fromkeys(("Simulation", "simulate"), "roadheader.motion.simulation"),
-    **dict.fromkeys(("Section",), "roadheader.cutting.section"),
-    **dict.fromkeys(("plan_section",), "roadheader.cutting.plan"),
+    **dict.fromkeys(("Section",), "roadheader.planning.section"),
+    **dict.fromkeys(("plan_section",), "roadheader.planning.plan"),
     **dict.fromkeys(("Rock",), "roadheader.cutting.rock"),
     **dict.fromkeys(("CuttingLoads", "cutting_loads"), "roadheader.cutting.loads"),
     **dict.fromkeys(("InverseDynamics", "inverse_dynamics"), "roadheader.dynamics.inverse"),

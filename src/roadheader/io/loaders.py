@@ -6,7 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..cutting.rock import Rock
-from ..cutting.section import Section
+from ..planning.section import Section
 from ..model.machine import Machine
 from ..motion.scenario import Scenario
 from .schemas.machine import machine_from_file_data

@@ -145,7 +145,7 @@ class ConstantRate:
 class PathMove:
     """A rest-to-rest move of one actuator along a path shared with others: the stroke is a cubic spline of a
     path parameter s, ``x = spline(s)``, and s runs from 0 to its end on a piecewise constant-acceleration time
-    law (the form of a time-optimal path parameterization, :mod:`~roadheader.cutting.timing`).
+    law (the form of a time-optimal path parameterization, :mod:`~roadheader.planning.timing`).
 
     ``t_knots`` ``(k,)`` s from ``t_start`` (0 first, increasing), ``s_knots`` and ``s_dot_knots`` ``(k,)``
     the path parameter and its rate there (``s_dot`` 0 at both ends: at rest before and after); between knots

@@ -4,16 +4,16 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..cutting.fit import Fit, achievable, achievable_free_sleeve
-from ..cutting.section import Section
-from ..cutting.workspace import Coverage, envelope, head_centre_reach, plan_sleeve, section_floor, side_view
+from ..planning.fit import Fit, achievable, achievable_free_sleeve
+from ..planning.section import Section
+from ..planning.workspace import Coverage, envelope, head_centre_reach, plan_sleeve, section_floor, side_view
 from ..io.tables import write_table
 from ..model.machine import Machine
 
 
 def coverage_job(tmp: Path, machine: Machine, section: Section) -> Coverage:
     """``coverage_face.png``, ``coverage_side.png`` and ``coverage.csv`` into ``tmp``.  The section is placed
-    as ``plan`` places it (:func:`~roadheader.cutting.workspace.section_floor`); the achievable area is at the
+    as ``plan`` places it (:func:`~roadheader.planning.workspace.section_floor`); the achievable area is at the
     sleeve stroke of its plan."""
     from ..viz.plots import figure_face_view, figure_side_view
 

@@ -8,11 +8,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ..cutting.plan import Plan, PlanAreas, plan_areas, plan_section
-from ..cutting.section import Section
+from ..planning.plan import Plan, PlanAreas, plan_areas, plan_section
+from ..planning.section import Section
 from ..io.tables import write_table
 from ..model.machine import Machine
-from ..cutting.workspace import face_view, head_centre
+from ..planning.workspace import face_view, head_centre
 from ..model.picks import Picks
 from ..motion.simulation import actuator_states, decimated_times, simulate
 from .simulate import PLOT_MAX_STATES, RunReport, write_run

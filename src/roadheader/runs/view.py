@@ -44,7 +44,7 @@ def results_states(path: Path, machine: Machine) -> tuple[np.ndarray, dict[str, 
 
 
 def frames_page(machine: Machine, t, res, n_states: int, title: str, section_spec: str | None) -> str:
-    from ..cutting.workspace import section_coverage
+    from ..planning.workspace import section_coverage
     from ..io.loaders import load_section
     from ..viz.view import view_html
 

@@ -74,7 +74,7 @@ def evaluate(metrics, machine, scenario, rock, section=None) -> tuple[dict[str, 
 
     plan = None
     if section is not None:
-        from ..cutting.plan import plan_section
+        from ..planning.plan import plan_section
 
         plan = plan_section(machine, section)
         scenario = plan.scenario
@@ -97,7 +97,7 @@ def evaluate(metrics, machine, scenario, rock, section=None) -> tuple[dict[str, 
         elif m in _PEAKS:
             out[m] = peaks[_PEAKS[m]]
         elif m == "coverage":
-            from ..cutting.plan import plan_areas
+            from ..planning.plan import plan_areas
 
             out[m] = float(plan_areas(machine, plan).summary()["cut_of_achievable"])
         elif m == "cutting_time":

@@ -259,7 +259,7 @@ def _finish_face(fig, ax, section, title: str):
 
 
 def figure_face_view(coverage, title: str, reach=None) -> Figure:
-    """Face view (mm; lateral u, + right, and height v) of :class:`~roadheader.cutting.workspace.Coverage`:
+    """Face view (mm; lateral u, + right, and height v) of :class:`~roadheader.planning.workspace.Coverage`:
     what the head reaches over its strokes, the part of the section it can cut without over-cut, the part it
     cannot reach (red) and its reach beyond the line (orange, not a cut); optionally where O3 can go."""
     fig, ax = _face_axes(title)
@@ -282,7 +282,7 @@ def figure_face_view(coverage, title: str, reach=None) -> Figure:
 
 
 def figure_plan_face(areas, title: str, path: np.ndarray, stops: np.ndarray) -> Figure:
-    """Face view of a plan (:class:`~roadheader.cutting.plan.PlanAreas`): what its run cuts, the achievable
+    """Face view of a plan (:class:`~roadheader.planning.plan.PlanAreas`): what its run cuts, the achievable
     area it leaves (red), what is out of reach without over-cut (purple), any over-cut (orange), and O3's
     path with its stops."""
     fig, ax = _face_axes(title)

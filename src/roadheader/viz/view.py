@@ -26,7 +26,7 @@ import numpy as np
 import plotly.offline
 import shapely
 
-from ..cutting.workspace import face_view
+from ..planning.workspace import face_view
 from ..errors import InputError
 from .scene import Scene, build_scene
 

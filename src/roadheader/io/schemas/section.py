@@ -1,4 +1,4 @@
-"""The section file (TOML): its keys, and their translation into a :class:`~roadheader.cutting.section.Section`.
+"""The section file (TOML): its keys, and their translation into a :class:`~roadheader.planning.section.Section`.
 
 ::
 
@@ -16,7 +16,7 @@
                                #   the head reaches, i.e. the machine stands on the floor it cuts)
     centre = 0.0               # z of the section's centre line in the machine frame, mm
     heading = 0.0              # the machine's heading from the tunnel axis, rad (about y)
-    [plan]                     # optional: options of `roadheader plan` (roadheader.cutting.plan_options)
+    [plan]                     # optional: options of `roadheader plan` (roadheader.planning.plan_options)
 """
 
 from __future__ import annotations
@@ -27,8 +27,8 @@ from typing import Annotated, Literal
 
 from pydantic import Field, model_validator
 
-from ...cutting.plan_options import PAPER_RATES, PlanOptions, RateLimits
-from ...cutting.section import Section, arch, polygon, rectangle, trapezoid
+from ...planning.plan_options import PAPER_RATES, PlanOptions, RateLimits
+from ...planning.section import Section, arch, polygon, rectangle, trapezoid
 from ...errors import InputError
 from ..tomlfile import MAX_FILE_BYTES, Strict, build, validate
 

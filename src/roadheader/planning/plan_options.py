@@ -1,4 +1,4 @@
-"""How a section is to be cut: the options of :func:`~roadheader.cutting.plan.plan_section` (the ``[plan]``
+"""How a section is to be cut: the options of :func:`~roadheader.planning.plan.plan_section` (the ``[plan]``
 table of a section file, :mod:`roadheader.io.schemas.section`).  Lengths mm, times s, angles rad."""
 
 from __future__ import annotations

@@ -1,8 +1,8 @@
 """Cutting-path planning: a sweep that cuts every part of a design section the head can reach without
 crossing the line, as actuator setpoints.
 
-The planner works in the face view (:mod:`~roadheader.cutting.workspace`), on the region where O3 may go:
-where the head's clearance from the design line (:mod:`~roadheader.cutting.fit`: exact, the outline's
+The planner works in the face view (:mod:`~roadheader.planning.workspace`), on the region where O3 may go:
+where the head's clearance from the design line (:mod:`~roadheader.planning.fit`: exact, the outline's
 support against the section's edges; the strokes within ``[limits]``) is at least ``standoff``, with the
 sleeve at ``l_S``.
 
@@ -16,7 +16,7 @@ sleeve at ``l_S``.
    walk along the edge that takes them all in (:func:`_finish`).
 4. **Blended moves.**  The path is cut only at its sharp corners (a turn of more than ``CORNER`` between
    ``STEP`` mm samples); along each piece the actuators follow the time-optimal law within their rate and
-   acceleration limits (:mod:`~roadheader.cutting.timing`), passing through the samples without stopping.
+   acceleration limits (:mod:`~roadheader.planning.timing`), passing through the samples without stopping.
 
 The plan is checked on its own simulated run: the clearance at every time step of ``dt`` is at least
 ``-overcut_tolerance`` (else the path is traced again with 4x the standoff, up to 3 times, then

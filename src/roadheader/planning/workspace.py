@@ -91,7 +91,7 @@ def outline_circles(machine: Machine) -> np.ndarray:
     upper convex hull of its circles' (z, rho) points.
 
     A circle's support in any view direction is linear in (z, rho) with a coefficient of rho >= 0
-    (:mod:`~roadheader.cutting.fit`), so its largest value over the circles is at one of these.
+    (:mod:`~roadheader.planning.fit`), so its largest value over the circles is at one of these.
     """
     return cached(machine, "outline_circles", _outline_circles)
 
@@ -245,7 +245,7 @@ class Coverage:
     """A design section against the head's reach, face view (shapely geometries, mm; areas mm^2).
 
     ``section`` the placed design outline, ``cut`` what the head reaches over its strokes (the envelope),
-    ``achievable`` what it can cut without over-cut (:func:`~roadheader.cutting.fit.achievable`) at the
+    ``achievable`` what it can cut without over-cut (:func:`~roadheader.planning.fit.achievable`) at the
     plan's sleeve stroke, ``achievable_free`` with the sleeve free;
     ``covered = section & cut``, ``uncovered = section - cut``, ``beyond = cut - section``: reach beyond the
     line, which a plan never cuts (an over-cut is what a plan's run cuts beyond it).

@@ -1,8 +1,8 @@
 """Where the head fits a design section: the clearance of its outline from the design line, the region of O3
 where it is >= 0, and the area the head can cut without over-cut.
 
-Face view (mm, :mod:`~roadheader.cutting.workspace`).  A tip circle of radius ``rho`` at axial position ``z``
-is, about O3, ``Ry(theta1) (rho cos phi, rho sin phi, z)`` (see :func:`~roadheader.cutting.workspace.tip_points`);
+Face view (mm, :mod:`~roadheader.planning.workspace`).  A tip circle of radius ``rho`` at axial position ``z``
+is, about O3, ``Ry(theta1) (rho cos phi, rho sin phi, z)`` (see :func:`~roadheader.planning.workspace.tip_points`);
 in the face view, with ``alpha = theta1 + heading``, it is the ellipse centred ``(z cos alpha, 0)`` from O3
 with semi-axes ``rho |sin alpha|`` (lateral) and ``rho`` (up).  Its support in a unit direction ``n``:
 
@@ -16,7 +16,7 @@ and the head outline's support is the largest over the circles.  The design outl
 :meth:`Fit.clearance` is the smallest clearance_k (mm): the distance the head outline may still move
 outward before it crosses the line by more than ``tolerance``.  It is exact for convex sections (rectangle,
 arch, trapezoid); for a non-convex polygon the pockets between the outline and its hull are checked too, on
-the circumscribed outline polygons (:func:`~roadheader.cutting.workspace.outlines`), and count as -1 mm
+the circumscribed outline polygons (:func:`~roadheader.planning.workspace.outlines`), and count as -1 mm
 when the head enters one.  Poses whose strokes leave ``[limits]``, or that the inverse cannot reach, get the
 (negative) stroke margin, mm of stroke, so the boundary of the region where the clearance is >= 0 is where
 the head touches the line or an actuator its end stop.

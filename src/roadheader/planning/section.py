@@ -35,7 +35,7 @@ class Section:
     """A design section: ``outline`` a shapely Polygon in (u, v) mm from the floor centre, and its placement.
 
     ``floor`` None means: on the lowest point the machine's head reaches.  ``plan``: how
-    :func:`~roadheader.cutting.plan.plan_section` cuts it (the defaults when None).
+    :func:`~roadheader.planning.plan.plan_section` cuts it (the defaults when None).
     """
 
     name: str
