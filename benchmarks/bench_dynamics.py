@@ -29,7 +29,7 @@ import numpy as np
 import roadheader as rh
 from bench_kernel import best, machine_info
 from roadheader.dynamics import inverse_dynamics, kernel
-from roadheader.kinematics.chain import HEAD
+from roadheader.kinematics.layout import HEAD
 from roadheader.model.machine import centre_machine
 
 CHUNK = 1024

@@ -26,6 +26,7 @@ import numpy as np
 import roadheader as rh
 from roadheader.kinematics import kernel
 from roadheader.kinematics.forward import STATE_ORDER
+from roadheader.kinematics.layout import BODIES, LINK, LOOP
 from roadheader.kinematics.model import model_of
 
 HERE = Path(__file__).resolve().parent
@@ -81,9 +82,9 @@ class Buffers:
     """Reused output buffers for chunks of ``chunk`` states."""
 
     def __init__(self, chunk: int, picks: int):
-        self.links = np.empty((chunk, 6, kernel.LINK_SIZE))
+        self.links = np.empty((chunk, BODIES.size, LINK.size))
         self.pos, self.vel, self.acc = (np.empty((chunk, picks, 3)) for _ in range(3))
-        self.loop = np.empty((kernel.LOOP_ROWS, chunk))
+        self.loop = np.empty((LOOP.size, chunk))
         self.flags = np.empty(chunk, dtype=np.int8)
 
 

@@ -29,10 +29,11 @@ import numpy as np
 import roadheader as rh
 from bench_kernel import best, machine_info
 from roadheader.cutting import kernel as cut_kernel
+from roadheader.cutting import layout as cut_layout
 from roadheader.cutting.loads import CutPicks, LoadsRun, StateSource, cutting_loads, head_range
 from roadheader.cutting.surface import BYTES_PER_CELL, DEFAULT_RESOLUTION, RockSurface
 from roadheader.kinematics import kernel
-from roadheader.kinematics.chain import HEAD
+from roadheader.kinematics.layout import BODIES, HEAD, LINK, LOOP
 from roadheader.kinematics.model import model_of
 from roadheader.model.machine import centre_machine
 from roadheader.motion.simulation import actuator_states
@@ -53,17 +54,17 @@ def cut_only(machine, scenario, rock, head, dt, resolution=DEFAULT_RESOLUTION) -
     r = cp.reach
     s = RockSurface.covering((z[0] - r, z[1] + r), (y[0] - r, y[1] + r), resolution, rock.face_x)
     p = machine.n_picks
-    carry = [np.zeros(24), np.zeros(p), np.zeros(p, dtype=np.int64), np.zeros(p, dtype=np.int8),
-             np.zeros(1, dtype=np.int8), np.zeros(1, dtype=np.int64)]
+    frame = cut_layout.Frame(s.z0, s.y0, s.h, s.face_x)
+    run, carry = np.zeros(1, dtype=cut_layout.RUN), np.zeros(p, dtype=cut_layout.PICK_RUN)
     out = [np.empty((CHUNK, p)), np.empty((CHUNK, p)), np.empty((CHUNK, p)), np.empty((CHUNK, p, 3)),
-           np.empty((cut_kernel.STATE_ROWS, CHUNK)), np.zeros(p)]
+           np.empty((cut_layout.STATE.size, CHUNK))]
     start = time.perf_counter()
     for lo in range(0, head.shape[0], CHUNK):
         h, d = head[lo:lo + CHUNK], dt[lo:lo + CHUNK]
         k = h.shape[0]
-        depth, Fc, Fn, F, state, vol = out
-        cut_kernel.cut(h, d, cp.r1, cp.axes, cp.foot, cp.normals, cp.coef, rock.normal_ratio, s.x, s.before, s.tag,
-                       s.z0, s.y0, s.h, s.face_x, *carry, depth[:k], Fc[:k], Fn[:k], F[:k], state[:, :k], vol)
+        depth, Fc, Fn, F, state = out
+        cut_kernel.cut(h, d, cp.records, s.x, s.before, s.tag, frame, run, carry, depth[:k], Fc[:k], Fn[:k], F[:k],
+                       state[:, :k])
     return time.perf_counter() - start
 
 
@@ -73,7 +74,7 @@ def kinematics_only(machine, scenario):
     t = scenario.times(0, scenario.n_states)
     values = np.ascontiguousarray(rh.make_states(machine, actuator_states(scenario, t)).values)
     p = machine.n_picks
-    links, loop = np.empty((CHUNK, 6, kernel.LINK_SIZE)), np.empty((kernel.LOOP_ROWS, CHUNK))
+    links, loop = np.empty((CHUNK, BODIES.size, LINK.size)), np.empty((LOOP.size, CHUNK))
     pos, vel, acc = (np.empty((CHUNK, p, 3)) for _ in range(3))
     flags = np.empty(CHUNK, dtype=np.int8)
     parts = [np.ascontiguousarray(values[:, lo:lo + CHUNK]) for lo in range(0, values.shape[1], CHUNK)]

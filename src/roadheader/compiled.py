@@ -6,6 +6,9 @@
 - :data:`inline`: for helpers inlined into the kernels.  Helpers take scalars and tuples only: an array
   passed to a helper costs numba an atomic reference count per call, which in a per-state loop is most of
   the time.
+- :class:`Layout`: the one definition of a packed array's fields (a table of names and sizes, in order), from
+  which the packers, the kernels and the readers take their offsets.  The kernels import the offsets as
+  module-level ints, which numba freezes as compile-time constants: a named offset costs nothing.
 - Every kernel uses ``fastmath={"contract"}`` (LLVM may fuse multiply-adds, as gcc -O3 does in C; no other
   fast-math flag, so NaN and infinities keep their meaning) and ``error_model="numpy"`` (a division by zero
   gives inf or NaN, as in NumPy, instead of raising).
@@ -14,6 +17,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 
 import numba
 
@@ -21,15 +25,65 @@ OPTIONS = dict(fastmath={"contract"}, error_model="numpy")
 
 
 def jit(**options):
-    """``numba.njit(cache=True, **OPTIONS, **options)``, or without the cache where none can be written."""
+    """``numba.njit(cache=True, **OPTIONS, **options)`` (``options`` may replace an option of :data:`OPTIONS`),
+    or without the cache where none can be written."""
+    merged = {**OPTIONS, **options}
+
     def wrap(f):
         try:
-            return numba.njit(cache=True, **OPTIONS, **options)(f)
+            return numba.njit(cache=True, **merged)(f)
         except RuntimeError as exc:
             if "cannot cache" not in str(exc):
                 raise
-            return numba.njit(cache=False, **OPTIONS, **options)(f)
+            return numba.njit(cache=False, **merged)(f)
     return wrap
+
+
+class Layout:
+    """The fields of a packed array, in order: ``Layout(("origin", 3), ("rotation", 9), ...)``.
+
+    Each field takes ``size`` consecutive slots from its :meth:`offset`; :attr:`size` is the whole.  The
+    modules that define a layout unpack :attr:`offsets` into named module-level ints (one per field, in
+    table order) for the kernels, so that adding a field moves every later offset with it, and a field
+    added to the table without its name fails at import.
+    """
+
+    def __init__(self, *fields: tuple[str, int]):
+        names = [name for name, _ in fields]
+        if len(set(names)) != len(names) or any(size < 1 for _, size in fields):
+            raise ValueError(f"a layout's names are unique and its sizes positive: {fields}")
+        self.fields = tuple(fields)
+        self._offset = {}
+        at = 0
+        for name, size in fields:
+            self._offset[name] = at
+            at += size
+        self.size = at
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(name for name, _ in self.fields)
+
+    @property
+    def offsets(self) -> tuple[int, ...]:
+        """Every field's first slot, in table order."""
+        return tuple(self._offset[name] for name in self.names)
+
+    def offset(self, name: str) -> int:
+        return self._offset[name]
+
+    def slice(self, name: str) -> slice:
+        """The slots of field ``name``."""
+        return slice(self._offset[name], self._offset[name] + dict(self.fields)[name])
+
+    def __iter__(self) -> Iterator[tuple[str, int]]:
+        return iter(self.fields)
+
+    def __len__(self) -> int:
+        return len(self.fields)
+
+    def __repr__(self) -> str:
+        return f"Layout{self.fields}"
 
 
 inline = numba.njit(inline="always", **OPTIONS)

@@ -30,6 +30,11 @@ Per state, in two passes over the picks (so that no pick sees another's cut of t
 
 Units inside: mm, s, N; T3 is returned in N m and P in kW.  The first state of a run only places the picks
 (there is no sweep before it): its depths are 0.
+
+The packed arrays (the per-state rows, the pick record, the carried state) are :mod:`~roadheader.cutting.layout`'s.
+:func:`cut` is the loop over the states; each pass is a function of its own (:func:`_forces`, :func:`_removal`),
+and so are the depth of cut (:func:`_depth`) and the rasterizing of one triangle of a sweep (:func:`_raise`): a
+new cutting model replaces the one it changes.  They are inlined into :func:`cut` at compile time.
 """
 
 from __future__ import annotations
@@ -40,10 +45,11 @@ import numba
 import numpy as np
 
 from ..compiled import cross, inline, jit, rot
+from ..kinematics.layout import FORCE, MOMENT, OMEGA, ORIGIN, ROTATION, VELOCITY
+from .layout import S_DV, S_N_CUTTING, S_P, S_T3, S_WRENCH, STATE
 
-#: Per-state outputs: T3 (N m), P (kW), picks in rock, volume removed (mm^3), and the rock's forces on the picks
-#: as one wrench at O3: the force (N) and its moment about O3 (N m), inertial.
-STATE_ROWS = 10
+#: Rows of the per-state output (:data:`~roadheader.cutting.layout.STATE`).
+STATE_ROWS = STATE.size
 #: The depth of cut's root finding: its tolerance (mm; on the depth and on the residual) and most evaluations.
 DEPTH_TOLERANCE = 1e-4
 MAX_ITERATIONS = 40
@@ -77,6 +83,16 @@ def _ceil(v):
 def _surface(x, before, tag, current):
     """A cell's surface as a pick in pass ``current`` sees it: before that pass, if the pass raised the cell."""
     return before if tag == current else x
+
+
+@inline
+def _link(a):
+    """A packed link ``a`` (``(24,)``, :data:`~roadheader.kinematics.layout.LINK`) as (origin, rotation 9-tuple
+    row-major, omega, origin velocity)."""
+    return ((a[ORIGIN], a[ORIGIN + 1], a[ORIGIN + 2]),
+            (a[ROTATION], a[ROTATION + 1], a[ROTATION + 2], a[ROTATION + 3], a[ROTATION + 4], a[ROTATION + 5],
+             a[ROTATION + 6], a[ROTATION + 7], a[ROTATION + 8]),
+            (a[OMEGA], a[OMEGA + 1], a[OMEGA + 2]), (a[VELOCITY], a[VELOCITY + 1], a[VELOCITY + 2]))
 
 
 @inline
@@ -115,202 +131,230 @@ def _slope(a, b):
     return (b[2] - a[2]) / dy if dy != 0.0 else 0.0
 
 
-@jit(nogil=True)
-def cut(head, dt, r1, axes, foot, normals, coef, normal_ratio, grid, before, tag, z0, y0, h, face_x,
-        last_head, last_tip_x, pass_id, cut_last, has_prev, passes, depth, Fc, Fn, F, state, pick_volume):
-    """Cut the states of one chunk (module docstring), in order.
+@inline
+def _depth(tx, ty, tz, nx, ny_, nz_, radius, current, grid, before, tag, frame):
+    """The depth of cut (mm) of a tip at (tx, ty, tz) with the envelope's outward normal n (inertial), against
+    the surface as it was before pass ``current`` (module docstring); 0 when the tip is not in rock.
 
-    ``head`` ``(n, 24)`` the head link (kinematics kernel layout); ``dt`` ``(n,)`` s since the state before;
-    head-frame pick data ``r1``, ``axes``, ``normals`` ``(p, 3)``, ``foot`` ``(p, 2, 3)`` (footprint ends),
-    ``coef`` ``(p,)`` N/mm^2.  The surface: ``grid`` ``(ny, nz)`` mm (cell (0, 0) centred at (z0, y0), spacing
-    h), and per cell ``before`` (mm) and ``tag`` (int32, the pass that raised it last; 0: none).  Carried from chunk to
-    chunk: ``last_head`` ``(24,)`` the head link at the state before, ``last_tip_x`` ``(p,)`` the tips' x then,
-    ``pass_id`` (each pick's current pass) and ``cut_last`` ``(p,)``, ``has_prev`` ``(1,)``, ``passes`` ``(1,)``
-    the passes so far.
-    Outputs: ``depth``, ``Fc``, ``Fn`` ``(n, p)``, ``F`` ``(n, p, 3)``, ``state`` ``(STATE_ROWS, n)``,
-    ``pick_volume`` ``(p,)`` mm^3 (added to).
+    f(s): how far the point s back along the normal is in rock (x beyond the surface as it was before this
+    pass): f(0) > 0 when the tip is in rock, f(d) = 0 at the depth of cut.  The surface is only piecewise smooth
+    (bilinear cells, and other passes' cuts), so the root is kept in a bracket [lo, hi] with f(lo) > 0 >= f(hi):
+    first from the flat-face estimate f(0) / n_x (doubled until it brackets, at most the tip's radius), then by
+    regula falsi (Illinois).
     """
-    n, p = head.shape[0], r1.shape[0]
     ny, nz = grid.shape
+    inv_h = 1.0 / frame.h
+    d = 0.0
+    lo = flo = hi = fhi = s = 0.0
+    bracketed = False
+    kept = 0
+    for it in range(MAX_ITERATIONS):
+        ok, iy, iz, ay, az = _cell(tz - s * nz_, ty - s * ny_, frame.z0, frame.y0, inv_h, nz, ny)
+        if not ok:
+            break
+        s00 = _surface(grid[iy, iz], before[iy, iz], tag[iy, iz], current)
+        s01 = _surface(grid[iy, iz + 1], before[iy, iz + 1], tag[iy, iz + 1], current)
+        s10 = _surface(grid[iy + 1, iz], before[iy + 1, iz], tag[iy + 1, iz], current)
+        s11 = _surface(grid[iy + 1, iz + 1], before[iy + 1, iz + 1], tag[iy + 1, iz + 1], current)
+        f = tx - s * nx - ((1 - az) * (1 - ay) * s00 + az * (1 - ay) * s01 + (1 - az) * ay * s10 + az * ay * s11)
+        if it == 0:
+            if not f > 0.0:
+                break                                  # the tip is not in rock
+            flo = f
+            s = d = min(f / nx, radius)
+            continue
+        d = s
+        if abs(f) <= DEPTH_TOLERANCE:
+            break
+        if f > 0.0:
+            lo, flo = s, f
+            if kept == 1:
+                fhi *= 0.5                             # Illinois: the end kept twice counts half
+            kept = 1
+        else:
+            hi, fhi, bracketed = s, f, True
+            if kept == -1:
+                flo *= 0.5
+            kept = -1
+        if not bracketed:
+            if s >= radius:
+                break
+            s = min(2.0 * s, radius)
+        elif hi - lo <= DEPTH_TOLERANCE:
+            break
+        else:
+            s = hi - fhi * (hi - lo) / (fhi - flo)
+    return d
+
+
+@inline
+def _forces(i, now, cuts, picks, carry, grid, before, tag, frame, tip_x, depth, Fc, Fn, F):
+    """Pass 1 at state i: every pick's depth of cut and force, against the rock as it was before its pass, into
+    ``depth``, ``Fc``, ``Fn``, ``F`` (row i) and the tips' x into ``tip_x``.  ``now`` the head link (:func:`_link`).
+    Returns T3 (N mm), P (N mm/s), the picks in rock, and the forces' sum (N) and moment about O3 (N mm)."""
+    o, R, w, v = now
+    w0, w1, w2 = w
+    u0, u1, u2 = R[2], R[5], R[8]                          # the head axis, inertial
+    torque = power = 0.0
+    in_rock = 0
+    sf0 = sf1 = sf2 = sm0 = sm1 = sm2 = 0.0
+    for j in range(picks.shape[0]):
+        pk = picks[j]
+        r0, r1_, r2_ = rot(R, pk.r1[0], pk.r1[1], pk.r1[2])
+        tx, ty, tz = o[0] + r0, o[1] + r1_, o[2] + r2_
+        tip_x[j] = tx
+        d = 0.0
+        nx = R[0] * pk.normal[0] + R[1] * pk.normal[1] + R[2] * pk.normal[2]
+        if cuts and tx > frame.face_x and nx > 0.0:
+            ny_ = R[3] * pk.normal[0] + R[4] * pk.normal[1] + R[5] * pk.normal[2]
+            nz_ = R[6] * pk.normal[0] + R[7] * pk.normal[1] + R[8] * pk.normal[2]
+            c = carry[j]
+            current = c.pass_id if c.cutting == 1 else 0   # 0: no pass yet, no cell is its own
+            d = _depth(tx, ty, tz, nx, ny_, nz_, pk.radius, current, grid, before, tag, frame)
+        fc = pk.coef * d * d
+        fn = pk.normal_ratio * fc
+        fx = fy = fz = speed = 0.0
+        if fc > 0.0:
+            c0, c1, c2 = cross(w0, w1, w2, r0, r1_, r2_)
+            vx, vy, vz = v[0] + c0, v[1] + c1, v[2] + c2
+            speed = math.sqrt(vx * vx + vy * vy + vz * vz)
+        if fc > 0.0 and speed > 0.0:
+            ex, ey, ez = vx / speed, vy / speed, vz / speed
+            a0, a1, a2 = rot(R, pk.axis[0], pk.axis[1], pk.axis[2])
+            along = a0 * ex + a1 * ey + a2 * ez
+            m0, m1, m2 = a0 - along * ex, a1 - along * ey, a2 - along * ez
+            mm = math.sqrt(m0 * m0 + m1 * m1 + m2 * m2)
+            if mm > 0.0:
+                m0, m1, m2 = m0 / mm, m1 / mm, m2 / mm
+            fx, fy, fz = -fc * ex - fn * m0, -fc * ey - fn * m1, -fc * ez - fn * m2
+            k0, k1, k2 = cross(r0, r1_, r2_, fx, fy, fz)
+            torque -= u0 * k0 + u1 * k1 + u2 * k2
+            sf0, sf1, sf2, sm0, sm1, sm2 = sf0 + fx, sf1 + fy, sf2 + fz, sm0 + k0, sm1 + k1, sm2 + k2
+            power += fc * speed
+            in_rock += 1
+        depth[i, j], Fc[i, j], Fn[i, j] = d, fc, fn
+        F[i, j, 0], F[i, j, 1], F[i, j, 2] = fx, fy, fz
+    return torque, power, in_rock, (sf0, sf1, sf2), (sm0, sm1, sm2)
+
+
+@inline
+def _raise(P0, P1, P2, current, grid, before, tag, frame):
+    """Raise every cell whose centre lies in the triangle P0 P1 P2 (inertial x, y, z, mm) to the triangle's x
+    there, if that is deeper; a cell first raised by pass ``current`` keeps its value before.  Returns the
+    volume removed, mm^3."""
+    ny, nz = grid.shape
+    z0, y0, h = frame.z0, frame.y0, frame.h
     inv_h = 1.0 / h
     cell = h * h
-    reach = np.empty(p)                                    # how far a footprint end is from its tip, at most
-    for j in range(p):
-        reach[j] = max(math.sqrt((foot[j, 0, 0] - r1[j, 0]) ** 2 + (foot[j, 0, 1] - r1[j, 1]) ** 2
-                                 + (foot[j, 0, 2] - r1[j, 2]) ** 2),
-                       math.sqrt((foot[j, 1, 0] - r1[j, 0]) ** 2 + (foot[j, 1, 1] - r1[j, 1]) ** 2
-                                 + (foot[j, 1, 2] - r1[j, 2]) ** 2))
-    radius = np.empty(p)                                   # how far a tip is from O3: the deepest cut it can make
-    for j in range(p):
-        radius[j] = math.sqrt(r1[j, 0] ** 2 + r1[j, 1] ** 2 + r1[j, 2] ** 2)
-    tip_x = np.empty(p)
+    mine = 0.0
+    det = (P1[2] - P0[2]) * (P2[1] - P0[1]) - (P2[2] - P0[2]) * (P1[1] - P0[1])
+    if det == 0.0:
+        return mine                                        # a level triangle (the empty second sweep)
+    cz = ((P1[0] - P0[0]) * (P2[1] - P0[1]) - (P2[0] - P0[0]) * (P1[1] - P0[1])) / det
+    cy = ((P1[2] - P0[2]) * (P2[0] - P0[0]) - (P2[2] - P0[2]) * (P1[0] - P0[0])) / det
+    top = max(P0[0], P1[0], P2[0])
+    V0, V1, V2 = _by_height(P0, P1, P2)
+    long, lower, upper = _slope(V0, V2), _slope(V0, V1), _slope(V1, V2)
+    iy0 = max(_ceil((V0[1] - y0) * inv_h), 0)
+    iy1 = min(_floor((V2[1] - y0) * inv_h), ny - 1)
+    for iy in range(iy0, iy1 + 1):
+        yc = y0 + iy * h
+        za = V0[2] + (yc - V0[1]) * long  # the row's span: the long edge and a short one
+        zb = V0[2] + (yc - V0[1]) * lower if yc < V1[1] else V1[2] + (yc - V1[1]) * upper
+        iz0 = max(_ceil((min(za, zb) - z0) * inv_h), 0)
+        iz1 = min(_floor((max(za, zb) - z0) * inv_h), nz - 1)
+        x = P0[0] + cz * (z0 + iz0 * h - P0[2]) + cy * (yc - P0[1])
+        step = cz * h
+        uy = np.uint64(iy)  # unsigned: no wraparound check per access
+        for iz in range(np.uint64(iz0), np.uint64(max(iz1 + 1, iz0))):
+            old = grid[uy, iz]
+            xs = np.float32(x)                             # as stored: the volume is the grid's own
+            if old < top and xs > old:
+                if tag[uy, iz] != current:
+                    before[uy, iz] = old                   # the first raise of this pass
+                    tag[uy, iz] = current
+                grid[uy, iz] = xs
+                mine += (np.float64(xs) - np.float64(old)) * cell
+            x += step
+    return mine
+
+
+@inline
+def _removal(now, last, dt, picks, run, carry, grid, before, tag, frame, tip_x):
+    """Pass 2: every pick's footprint sweep from the state before (head link ``last``) to this one (``now``)
+    removes rock, for the picks whose sweep can reach past the face; updates the picks' carried state.  Returns
+    the volume removed, mm^3."""
+    o, R, w, v = now
+    Lo, LR, Lw, Lv = last
+    removed = 0.0
+    eighth_dt = 0.125 * dt
+    for j in range(picks.shape[0]):
+        pk, c = picks[j], carry[j]
+        foot = pk.foot
+        mine = 0.0
+        if run.started == 1 and max(tip_x[j], c.tip_x) + pk.reach > frame.face_x:
+            if c.cutting == 0:  # a new pass (tagged now; it takes the id only if it removes rock)
+                run.passes += 1
+                c.pass_id = run.passes
+            current = c.pass_id
+            pa, va = _carried(Lo, LR, Lw, Lv, foot[0, 0], foot[0, 1], foot[0, 2])
+            pt, vt = _carried(Lo, LR, Lw, Lv, pk.r1[0], pk.r1[1], pk.r1[2])
+            pb, vb = _carried(Lo, LR, Lw, Lv, foot[1, 0], foot[1, 1], foot[1, 2])
+            ca, wa = _carried(o, R, w, v, foot[0, 0], foot[0, 1], foot[0, 2])
+            ct, wt = _carried(o, R, w, v, pk.r1[0], pk.r1[1], pk.r1[2])
+            cb, wb = _carried(o, R, w, v, foot[1, 0], foot[1, 1], foot[1, 2])
+            # A sweep thinner than a cell (a footprint turning over the top or bottom of the head, or moving
+            # along x) follows its path: it is split at the footprint's position half a step in, from the
+            # positions and velocities at both ends (cubic Hermite), so that the cells its arc reaches beyond
+            # the chord are cut too.
+            side = math.sqrt((cb[2] - ca[2]) ** 2 + (cb[1] - ca[1]) ** 2)
+            area = 0.5 * abs((cb[2] - pa[2]) * (ca[1] - pb[1]) - (ca[2] - pb[2]) * (cb[1] - pa[1]))
+            if area >= 0.5 * frame.h * side:
+                xa, xt, xb = ca, ct, cb                    # one sweep, and an empty second
+            else:
+                xa, xt, xb = (_hermite_mid(pa, ca, va, wa, eighth_dt), _hermite_mid(pt, ct, vt, wt, eighth_dt),
+                              _hermite_mid(pb, cb, vb, wb, eighth_dt))
+            # the triangles are unrolled at compile time
+            for tri in numba.literal_unroll(((pa, pt, xt), (pa, xt, xa), (pt, pb, xb), (pt, xb, xt),
+                                             (xa, xt, ct), (xa, ct, ca), (xt, xb, cb), (xt, cb, ct))):
+                mine += _raise(tri[0], tri[1], tri[2], current, grid, before, tag, frame)
+        c.cutting = 1 if mine > 0.0 else 0
+        c.volume += mine
+        removed += mine
+        c.tip_x = tip_x[j]
+    return removed
+
+
+@jit(nogil=True)
+def cut(head, dt, picks, grid, before, tag, frame, run, carry, depth, Fc, Fn, F, state):
+    """Cut the states of one chunk (module docstring), in order.
+
+    ``head`` ``(n, 24)`` the head link (:data:`~roadheader.kinematics.layout.LINK`); ``dt`` ``(n,)`` s since the
+    state before; ``picks`` ``(p,)`` :data:`~roadheader.cutting.layout.PICK` records.  The surface: ``grid``
+    ``(ny, nz)`` mm (float32), and per cell ``before`` (mm) and ``tag`` (int32, the pass that raised it last; 0:
+    none), placed by ``frame`` (:class:`~roadheader.cutting.layout.Frame`).  Carried from state to state and
+    chunk to chunk (updated): ``run`` ``(1,)`` :data:`~roadheader.cutting.layout.RUN` and ``carry`` ``(p,)``
+    :data:`~roadheader.cutting.layout.PICK_RUN`.
+    Outputs: ``depth``, ``Fc``, ``Fn`` ``(n, p)``, ``F`` ``(n, p, 3)``, ``state`` ``(STATE_ROWS, n)``
+    (:data:`~roadheader.cutting.layout.STATE`).
+    """
+    n = head.shape[0]
+    r = run[0]
+    tip_x = np.empty(picks.shape[0])
     for i in range(n):
-        o = (head[i, 0], head[i, 1], head[i, 2])
-        R = (head[i, 3], head[i, 4], head[i, 5], head[i, 6], head[i, 7], head[i, 8], head[i, 9], head[i, 10],
-             head[i, 11])
-        w0, w1, w2 = head[i, 12], head[i, 13], head[i, 14]
-        v = (head[i, 18], head[i, 19], head[i, 20])
-        u0, u1, u2 = R[2], R[5], R[8]                          # the head axis, inertial
-        cuts = has_prev[0] == 1 and dt[i] > 0
-        torque = power = 0.0
-        in_rock = 0
-        sf0 = sf1 = sf2 = sm0 = sm1 = sm2 = 0.0
-        # --- pass 1: depth of cut and force of every pick, against the rock as it was before its pass
-        for j in range(p):
-            r0, r1_, r2_ = rot(R, r1[j, 0], r1[j, 1], r1[j, 2])
-            tx, ty, tz = o[0] + r0, o[1] + r1_, o[2] + r2_
-            tip_x[j] = tx
-            d = 0.0
-            nx = R[0] * normals[j, 0] + R[1] * normals[j, 1] + R[2] * normals[j, 2]
-            if cuts and tx > face_x and nx > 0.0:
-                ny_ = R[3] * normals[j, 0] + R[4] * normals[j, 1] + R[5] * normals[j, 2]
-                nz_ = R[6] * normals[j, 0] + R[7] * normals[j, 1] + R[8] * normals[j, 2]
-                current = pass_id[j] if cut_last[j] == 1 else 0  # 0: no pass yet, no cell is its own
-                # f(s): how far the point s back along the normal is in rock (x beyond the surface as it was
-                # before this pass): f(0) > 0 when the tip is in rock, f(d) = 0 at the depth of cut.  The surface
-                # is only piecewise smooth (bilinear cells, and other passes' cuts), so the root is kept in a
-                # bracket [lo, hi] with f(lo) > 0 >= f(hi): first from the flat-face estimate f(0) / n_x (doubled
-                # until it brackets, at most the tip's radius), then by regula falsi (Illinois).
-                lo = flo = hi = fhi = s = 0.0
-                bracketed = False
-                kept = 0
-                for it in range(MAX_ITERATIONS):
-                    ok, iy, iz, ay, az = _cell(tz - s * nz_, ty - s * ny_, z0, y0, inv_h, nz, ny)
-                    if not ok:
-                        break
-                    s00 = _surface(grid[iy, iz], before[iy, iz], tag[iy, iz], current)
-                    s01 = _surface(grid[iy, iz + 1], before[iy, iz + 1], tag[iy, iz + 1], current)
-                    s10 = _surface(grid[iy + 1, iz], before[iy + 1, iz], tag[iy + 1, iz], current)
-                    s11 = _surface(grid[iy + 1, iz + 1], before[iy + 1, iz + 1], tag[iy + 1, iz + 1], current)
-                    f = tx - s * nx - ((1 - az) * (1 - ay) * s00 + az * (1 - ay) * s01 + (1 - az) * ay * s10
-                                       + az * ay * s11)
-                    if it == 0:
-                        if not f > 0.0:
-                            break                              # the tip is not in rock
-                        flo = f
-                        s = d = min(f / nx, radius[j])
-                        continue
-                    d = s
-                    if abs(f) <= DEPTH_TOLERANCE:
-                        break
-                    if f > 0.0:
-                        lo, flo = s, f
-                        if kept == 1:
-                            fhi *= 0.5                         # Illinois: the end kept twice counts half
-                        kept = 1
-                    else:
-                        hi, fhi, bracketed = s, f, True
-                        if kept == -1:
-                            flo *= 0.5
-                        kept = -1
-                    if not bracketed:
-                        if s >= radius[j]:
-                            break
-                        s = min(2.0 * s, radius[j])
-                    elif hi - lo <= DEPTH_TOLERANCE:
-                        break
-                    else:
-                        s = hi - fhi * (hi - lo) / (fhi - flo)
-            fc = coef[j] * d * d
-            fn = normal_ratio * fc
-            fx = fy = fz = speed = 0.0
-            if fc > 0.0:
-                c0, c1, c2 = cross(w0, w1, w2, r0, r1_, r2_)
-                vx, vy, vz = v[0] + c0, v[1] + c1, v[2] + c2
-                speed = math.sqrt(vx * vx + vy * vy + vz * vz)
-            if fc > 0.0 and speed > 0.0:
-                ex, ey, ez = vx / speed, vy / speed, vz / speed
-                a0, a1, a2 = rot(R, axes[j, 0], axes[j, 1], axes[j, 2])
-                along = a0 * ex + a1 * ey + a2 * ez
-                m0, m1, m2 = a0 - along * ex, a1 - along * ey, a2 - along * ez
-                mm = math.sqrt(m0 * m0 + m1 * m1 + m2 * m2)
-                if mm > 0.0:
-                    m0, m1, m2 = m0 / mm, m1 / mm, m2 / mm
-                fx, fy, fz = -fc * ex - fn * m0, -fc * ey - fn * m1, -fc * ez - fn * m2
-                k0, k1, k2 = cross(r0, r1_, r2_, fx, fy, fz)
-                torque -= u0 * k0 + u1 * k1 + u2 * k2
-                sf0, sf1, sf2, sm0, sm1, sm2 = sf0 + fx, sf1 + fy, sf2 + fz, sm0 + k0, sm1 + k1, sm2 + k2
-                power += fc * speed
-                in_rock += 1
-            depth[i, j], Fc[i, j], Fn[i, j] = d, fc, fn
-            F[i, j, 0], F[i, j, 1], F[i, j, 2] = fx, fy, fz
-        # --- pass 2: every pick's footprint sweep removes rock.  The footprints are carried by the head
-        # link (now and at the state before), for the picks whose sweep can reach past the face.
-        removed = 0.0
-        Lo = (last_head[0], last_head[1], last_head[2])
-        LR = (last_head[3], last_head[4], last_head[5], last_head[6], last_head[7], last_head[8], last_head[9],
-              last_head[10], last_head[11])
-        Lw = (last_head[12], last_head[13], last_head[14])
-        Lv = (last_head[18], last_head[19], last_head[20])
-        eighth_dt = 0.125 * dt[i]
-        for j in range(p):
-            mine = 0.0
-            if has_prev[0] == 1 and max(tip_x[j], last_tip_x[j]) + reach[j] > face_x:
-                if cut_last[j] == 0:  # a new pass (tagged now; it takes the id only if it removes rock)
-                    passes[0] += 1
-                    pass_id[j] = passes[0]
-                current = pass_id[j]
-                pa, va = _carried(Lo, LR, Lw, Lv, foot[j, 0, 0], foot[j, 0, 1], foot[j, 0, 2])
-                pt, vt = _carried(Lo, LR, Lw, Lv, r1[j, 0], r1[j, 1], r1[j, 2])
-                pb, vb = _carried(Lo, LR, Lw, Lv, foot[j, 1, 0], foot[j, 1, 1], foot[j, 1, 2])
-                ca, wa = _carried(o, R, (w0, w1, w2), v, foot[j, 0, 0], foot[j, 0, 1], foot[j, 0, 2])
-                ct, wt = _carried(o, R, (w0, w1, w2), v, r1[j, 0], r1[j, 1], r1[j, 2])
-                cb, wb = _carried(o, R, (w0, w1, w2), v, foot[j, 1, 0], foot[j, 1, 1], foot[j, 1, 2])
-                # A sweep thinner than a cell (a footprint turning over the top or bottom of the head, or moving
-                # along x) follows its path: it is split at the footprint's position half a step in, from the
-                # positions and velocities at both ends (cubic Hermite), so that the cells its arc reaches beyond
-                # the chord are cut too.
-                side = math.sqrt((cb[2] - ca[2]) ** 2 + (cb[1] - ca[1]) ** 2)
-                area = 0.5 * abs((cb[2] - pa[2]) * (ca[1] - pb[1]) - (ca[2] - pb[2]) * (cb[1] - pa[1]))
-                if area >= 0.5 * h * side:
-                    xa, xt, xb = ca, ct, cb                    # one sweep, and an empty second
-                else:
-                    xa, xt, xb = (_hermite_mid(pa, ca, va, wa, eighth_dt), _hermite_mid(pt, ct, vt, wt, eighth_dt),
-                                  _hermite_mid(pb, cb, vb, wb, eighth_dt))
-                # (the loops are written here, not in helpers: an array passed to a helper costs numba an atomic
-                # reference count per call; the triangles are unrolled at compile time)
-                for tri in numba.literal_unroll(((pa, pt, xt), (pa, xt, xa), (pt, pb, xb), (pt, xb, xt),
-                                                 (xa, xt, ct), (xa, ct, ca), (xt, xb, cb), (xt, cb, ct))):
-                    P0, P1, P2 = tri
-                    det = (P1[2] - P0[2]) * (P2[1] - P0[1]) - (P2[2] - P0[2]) * (P1[1] - P0[1])
-                    if det == 0.0:
-                        continue  # a level triangle (the empty second sweep)
-                    cz = ((P1[0] - P0[0]) * (P2[1] - P0[1]) - (P2[0] - P0[0]) * (P1[1] - P0[1])) / det
-                    cy = ((P1[2] - P0[2]) * (P2[0] - P0[0]) - (P2[2] - P0[2]) * (P1[0] - P0[0])) / det
-                    top = max(P0[0], P1[0], P2[0])
-                    V0, V1, V2 = _by_height(P0, P1, P2)
-                    long, lower, upper = _slope(V0, V2), _slope(V0, V1), _slope(V1, V2)
-                    iy0 = max(_ceil((V0[1] - y0) * inv_h), 0)
-                    iy1 = min(_floor((V2[1] - y0) * inv_h), ny - 1)
-                    for iy in range(iy0, iy1 + 1):
-                        yc = y0 + iy * h
-                        za = V0[2] + (yc - V0[1]) * long  # the row's span: the long edge and a short one
-                        zb = V0[2] + (yc - V0[1]) * lower if yc < V1[1] else V1[2] + (yc - V1[1]) * upper
-                        iz0 = max(_ceil((min(za, zb) - z0) * inv_h), 0)
-                        iz1 = min(_floor((max(za, zb) - z0) * inv_h), nz - 1)
-                        x = P0[0] + cz * (z0 + iz0 * h - P0[2]) + cy * (yc - P0[1])
-                        step = cz * h
-                        uy = np.uint64(iy)  # unsigned: no wraparound check per access
-                        for iz in range(np.uint64(iz0), np.uint64(max(iz1 + 1, iz0))):
-                            old = grid[uy, iz]
-                            xs = np.float32(x)                 # as stored: the volume is the grid's own
-                            if old < top and xs > old:
-                                if tag[uy, iz] != current:
-                                    before[uy, iz] = old       # the first raise of this pass
-                                    tag[uy, iz] = current
-                                grid[uy, iz] = xs
-                                mine += (np.float64(xs) - np.float64(old)) * cell
-                            x += step
-            cut_last[j] = 1 if mine > 0.0 else 0
-            pick_volume[j] += mine
-            removed += mine
-            last_tip_x[j] = tip_x[j]
-        for k in range(24):
-            last_head[k] = head[i, k]
-        has_prev[0] = 1
-        state[0, i] = torque * 1e-3                            # N mm -> N m
-        state[1, i] = power * 1e-6                             # N mm/s -> kW
-        state[2, i] = in_rock
-        state[3, i] = removed
-        state[4, i], state[5, i], state[6, i] = sf0, sf1, sf2
-        state[7, i], state[8, i], state[9, i] = sm0 * 1e-3, sm1 * 1e-3, sm2 * 1e-3   # N mm -> N m
+        now = _link(head[i])
+        torque, power, in_rock, force, moment = _forces(i, now, r.started == 1 and dt[i] > 0, picks, carry, grid,
+                                                        before, tag, frame, tip_x, depth, Fc, Fn, F)
+        removed = _removal(now, _link(r.head), dt[i], picks, r, carry, grid, before, tag, frame, tip_x)
+        for k in range(head.shape[1]):
+            r.head[k] = head[i, k]
+        r.started = 1
+        state[S_T3, i] = torque * 1e-3                         # N mm -> N m
+        state[S_P, i] = power * 1e-6                           # N mm/s -> kW
+        state[S_N_CUTTING, i] = in_rock
+        state[S_DV, i] = removed
+        w = S_WRENCH
+        state[w + FORCE, i], state[w + FORCE + 1, i], state[w + FORCE + 2, i] = force
+        state[w + MOMENT, i] = moment[0] * 1e-3                # N mm -> N m
+        state[w + MOMENT + 1, i] = moment[1] * 1e-3
+        state[w + MOMENT + 2, i] = moment[2] * 1e-3

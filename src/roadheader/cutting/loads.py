@@ -30,12 +30,12 @@ import numpy as np
 
 from .. import checks
 from ..errors import InputError, RowError
-from ..kinematics.chain import HEAD
+from ..kinematics.layout import HEAD, LINK
 from ..kinematics.forward import forward
 from ..model.machine import Machine, centre_machine
 from ..motion.scenario import Scenario
 from ..motion.simulation import actuator_states
-from . import kernel
+from . import kernel, layout
 from .rock import Rock
 from .surface import DEFAULT_RESOLUTION, RockSurface
 
@@ -94,25 +94,29 @@ class StateSource:
 
 @dataclass(frozen=True)
 class CutPicks:
-    """The head-frame pick data the cutting kernel needs (C-contiguous): tips, axes, normals ``(p, 3)``,
-    footprint ends ``(p, 2, 3)`` and the cutting coefficient ``coef`` ``(p,)`` N/mm^2 of the rock."""
+    """The pick data the cutting kernel reads: ``records`` ``(p,)`` of :data:`~roadheader.cutting.layout.PICK`
+    (head frame, mm; the rock's cutting coefficient N/mm^2 and normal ratio)."""
 
-    r1: np.ndarray
-    axes: np.ndarray
-    normals: np.ndarray
-    foot: np.ndarray
-    coef: np.ndarray
+    records: np.ndarray
 
     @classmethod
     def of(cls, machine: Machine, rock: Rock) -> CutPicks:
         p = machine.all_picks
-        return cls(*(np.ascontiguousarray(a) for a in (p.r1, p.axes, p.normal, p.footprint)),
-                   np.ascontiguousarray(rock.cutting_coefficient(p.tip_angle)))
+        rec = np.zeros(machine.n_picks, dtype=layout.PICK)
+        rec["r1"], rec["axis"], rec["normal"], rec["foot"] = p.r1, p.axes, p.normal, p.footprint
+        rec["coef"] = rock.cutting_coefficient(p.tip_angle)
+        rec["normal_ratio"] = rock.normal_ratio
+        r1, foot = rec["r1"], rec["foot"]
+        rec["reach"] = np.maximum(*(np.sqrt((foot[:, k, 0] - r1[:, 0]) ** 2 + (foot[:, k, 1] - r1[:, 1]) ** 2
+                                            + (foot[:, k, 2] - r1[:, 2]) ** 2) for k in range(2)))
+        rec["radius"] = np.sqrt(r1[:, 0] ** 2 + r1[:, 1] ** 2 + r1[:, 2] ** 2)
+        return cls(rec)
 
     @property
     def reach(self) -> float:
         """The farthest any tip or footprint point is from O3, mm."""
-        return float(max(np.linalg.norm(self.r1, axis=-1).max(), np.linalg.norm(self.foot, axis=-1).max()))
+        return float(max(np.linalg.norm(self.records["r1"], axis=-1).max(),
+                         np.linalg.norm(self.records["foot"], axis=-1).max()))
 
 
 def head_range(machine: Machine, source: StateSource, chunk_states: int = 65536,
@@ -144,7 +148,7 @@ def pick_angles(head: np.ndarray, r1: np.ndarray) -> np.ndarray:
 
     ``head`` ``(n, 24)`` the head link in the kinematics kernel's layout; ``r1`` ``(p, 3)`` mm, head frame.
     """
-    R = head[:, 3:12].reshape(-1, 3, 3)
+    R = head[:, LINK.slice("rotation")].reshape(-1, 3, 3)
     u = R[:, :, 2]
     ref = np.zeros_like(u)
     ref[:, 0] = 1.0
@@ -343,12 +347,8 @@ class LoadsRun:
     def __iter__(self) -> Iterator[LoadsChunk]:
         m, s, cp = self.machine, self.surface, self.picks
         p = m.n_picks
-        last_head, last_tip_x = np.zeros(24), np.zeros(p)
-        pass_id = np.zeros(p, dtype=np.int64)
-        cut_last = np.zeros(p, dtype=np.int8)
-        has_prev = np.zeros(1, dtype=np.int8)
-        passes = np.zeros(1, dtype=np.int64)
-        pick_volume = np.zeros(p)
+        frame = layout.Frame(s.z0, s.y0, s.h, s.face_x)
+        run, carry = np.zeros(1, dtype=layout.RUN), np.zeros(p, dtype=layout.PICK_RUN)
         totals = _Totals(p)
         t_last = None
         V = 0.0
@@ -362,18 +362,18 @@ class LoadsRun:
             head = np.ascontiguousarray(res.links.pack()[:, HEAD])
             depth, Fc, Fn = np.empty((n, p)), np.empty((n, p)), np.empty((n, p))
             F = np.empty((n, p, 3))
-            state = np.empty((kernel.STATE_ROWS, n))
-            kernel.cut(head, dt, cp.r1, cp.axes, cp.foot, cp.normals, cp.coef, self.rock.normal_ratio, s.x, s.before,
-                       s.tag, s.z0, s.y0, s.h, s.face_x, last_head, last_tip_x, pass_id, cut_last, has_prev, passes,
-                       depth, Fc, Fn, F, state, pick_volume)
-            dV = state[3]
+            state = np.empty((layout.STATE.size, n))
+            kernel.cut(head, dt, cp.records, s.x, s.before, s.tag, frame, run, carry, depth, Fc, Fn, F, state)
+            rows = {name: state[layout.STATE.slice(name)] for name in layout.STATE.names}
+            dV = rows["dV"][0]
             cumulative = V + np.cumsum(dV) * 1e-9
             V = float(cumulative[-1])
-            chunk = LoadsChunk(t, depth, Fc, Fn, F, state[0], state[1], state[2].astype(np.int64), dV, cumulative,
-                               np.ascontiguousarray(state[4:10].T), states=cols, head=head, result=res)
+            chunk = LoadsChunk(t, depth, Fc, Fn, F, rows["T3"][0], rows["P"][0], rows["n_cutting"][0].astype(np.int64),
+                               dV, cumulative, np.ascontiguousarray(rows["wrench"].T), states=cols, head=head,
+                               result=res)
             totals.add(chunk, dt)
             yield chunk
-        self.summary = totals.summary(m, pick_volume, s, self.source, self.rock)
+        self.summary = totals.summary(m, carry["volume"], s, self.source, self.rock)
 
 
 @dataclass

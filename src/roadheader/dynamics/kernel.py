@@ -34,20 +34,26 @@ import numba
 import numpy as np
 
 from ..compiled import cross, inline, jit, rot, rot_t
-from ..model.bodies import BODY_NAMES, Dynamics
+from ..kinematics.layout import (
+    ACCELERATION, ALPHA, BARREL, BOOM, FORCE, HEAD, MOMENT, N_BODIES, OMEGA, ORIGIN, ROD, ROTATION, SLEEVE,
+    TURNTABLE,
+)
+from ..model.bodies import Dynamics
+from ..model.units import MM
 
 #: Parts of every generalized force, in the order of the kernel's output.
 PARTS = ("gravity", "inertia", "cutting")
 #: The actuators' coordinates, in the order of the kernel's output.
 ACTUATORS = ("theta1", "l_Y", "l_S", "theta3")
-TURNTABLE, BOOM, SLEEVE, HEAD, BARREL, ROD = range(len(BODY_NAMES))
-MM = 1e-3
+#: Their indices in ``Q`` ``(n, len(PARTS), len(ACTUATORS))``.
+GRAVITY, INERTIA, CUTTING = range(len(PARTS))
+Q_THETA1, Q_L_Y, Q_L_S, Q_THETA3 = range(len(ACTUATORS))
 
 
 def pack_bodies(dynamics: Dynamics) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Mass ``(6,)`` kg, centre of mass ``(6, 3)`` m (body frame) and inertia about it ``(6, 3, 3)`` kg m^2 (body
-    axes), bodies in :data:`BODY_NAMES` order; a massless body is all zeros."""
-    mass, com, inertia = np.zeros(6), np.zeros((6, 3)), np.zeros((6, 3, 3))
+    axes), bodies in :data:`~roadheader.kinematics.layout.BODIES` order; a massless body is all zeros."""
+    mass, com, inertia = np.zeros(N_BODIES), np.zeros((N_BODIES, 3)), np.zeros((N_BODIES, 3, 3))
     for b, body in enumerate(dynamics.bodies):
         if body is not None:
             mass[b], com[b], inertia[b] = body.mass, body.com * MM, body.tensor
@@ -75,6 +81,27 @@ def _about(N, P, F):
     """A moment N about the origin, moved to P: N - P x F."""
     k0, k1, k2 = cross(P[0], P[1], P[2], F[0], F[1], F[2])
     return N[0] - k0, N[1] - k1, N[2] - k2
+
+
+@inline
+def _vector(links, i, b, field, scale):
+    """Body b's 3-vector ``field`` (a :data:`~roadheader.kinematics.layout.LINK` offset) at state i, times
+    ``scale``."""
+    return links[i, b, field] * scale, links[i, b, field + 1] * scale, links[i, b, field + 2] * scale
+
+
+@inline
+def _rotation(links, i, b):
+    """Body b's rotation at state i, a row-major 9-tuple."""
+    return (links[i, b, ROTATION], links[i, b, ROTATION + 1], links[i, b, ROTATION + 2], links[i, b, ROTATION + 3],
+            links[i, b, ROTATION + 4], links[i, b, ROTATION + 5], links[i, b, ROTATION + 6],
+            links[i, b, ROTATION + 7], links[i, b, ROTATION + 8])
+
+
+@inline
+def _axis(links, i, b, k):
+    """Body b's axis k (column k of its rotation) at state i, inertial."""
+    return links[i, b, ROTATION + k], links[i, b, ROTATION + 3 + k], links[i, b, ROTATION + 6 + k]
 
 
 @inline
@@ -121,10 +148,10 @@ def generalized_forces(links, dtheta2, dtheta4, mass, com, inertia, gravity, wre
     n = links.shape[0]
     g = (gravity[0], gravity[1], gravity[2])
     m = (mass[0], mass[1], mass[2], mass[3], mass[4], mass[5])
-    c = [(com[b, 0], com[b, 1], com[b, 2]) for b in range(6)]
+    c = [(com[b, 0], com[b, 1], com[b, 2]) for b in range(N_BODIES)]
     C = (c[0], c[1], c[2], c[3], c[4], c[5])
     I = [(inertia[b, 0, 0], inertia[b, 0, 1], inertia[b, 0, 2], inertia[b, 1, 0], inertia[b, 1, 1], inertia[b, 1, 2],
-          inertia[b, 2, 0], inertia[b, 2, 1], inertia[b, 2, 2]) for b in range(6)]
+          inertia[b, 2, 0], inertia[b, 2, 1], inertia[b, 2, 2]) for b in range(N_BODIES)]
     I_t, I_h = I[TURNTABLE], I[HEAD]
     I_bs = (I[BOOM][0] + I[SLEEVE][0], I[BOOM][1] + I[SLEEVE][1], I[BOOM][2] + I[SLEEVE][2],
             I[BOOM][3] + I[SLEEVE][3], I[BOOM][4] + I[SLEEVE][4], I[BOOM][5] + I[SLEEVE][5],
@@ -138,14 +165,12 @@ def generalized_forces(links, dtheta2, dtheta4, mass, com, inertia, gravity, wre
         # (sleeve, head), the head, the cylinder (barrel, rod), the rod, and all
         gB = gS = gH = gC = gR = gA = (zero, zero)
         iB = iS = iH = iC = iR = iA = (zero, zero)
-        for b in range(6):
+        for b in range(N_BODIES):
             u = np.uint64(b)
-            o = (links[i, u, 0] * MM, links[i, u, 1] * MM, links[i, u, 2] * MM)
-            R = (links[i, u, 3], links[i, u, 4], links[i, u, 5], links[i, u, 6], links[i, u, 7], links[i, u, 8],
-                 links[i, u, 9], links[i, u, 10], links[i, u, 11])
-            w = (links[i, u, 12], links[i, u, 13], links[i, u, 14])
-            al = (links[i, u, 15], links[i, u, 16], links[i, u, 17])
-            a = (links[i, u, 21] * MM, links[i, u, 22] * MM, links[i, u, 23] * MM)
+            o = _vector(links, i, u, ORIGIN, MM)
+            R = _rotation(links, i, u)
+            w, al = _vector(links, i, u, OMEGA, 1.0), _vector(links, i, u, ALPHA, 1.0)
+            a = _vector(links, i, u, ACCELERATION, MM)
             Fg, Ng, Fi, Ni = _forces(o, R, w, al, a, m[b], C[b], g)
             if b == TURNTABLE or b == BOOM or b == HEAD or b == BARREL:  # the rotational term, once per group
                 M = _inertia_moment(R, w, al, I_t if b == TURNTABLE else I_bs if b == BOOM else I_h if b == HEAD
@@ -162,39 +187,37 @@ def generalized_forces(links, dtheta2, dtheta4, mass, com, inertia, gravity, wre
                 gC, iC = (_add(gC[0], Fg), _add(gC[1], Ng)), (_add(iC[0], Fi), _add(iC[1], Ni))
             if b == ROD:
                 gR, iR = (Fg, Ng), (Fi, Ni)
-        O2 = (links[i, 1, 0] * MM, links[i, 1, 1] * MM, links[i, 1, 2] * MM)
-        O3 = (links[i, 3, 0] * MM, links[i, 3, 1] * MM, links[i, 3, 2] * MM)
-        O4 = (links[i, 4, 0] * MM, links[i, 4, 1] * MM, links[i, 4, 2] * MM)
-        z1 = (links[i, 0, 5], links[i, 0, 8], links[i, 0, 11])     # the turntable's z: every pivot axis
-        x_boom = (links[i, 1, 3], links[i, 1, 6], links[i, 1, 9])
-        x_cyl = (links[i, 4, 3], links[i, 4, 6], links[i, 4, 9])
+        O2, O3, O4 = (_vector(links, i, BOOM, ORIGIN, MM), _vector(links, i, HEAD, ORIGIN, MM),
+                      _vector(links, i, BARREL, ORIGIN, MM))
+        z1 = _axis(links, i, TURNTABLE, 2)                          # the turntable's z: every pivot axis
+        x_boom, x_cyl = _axis(links, i, BOOM, 0), _axis(links, i, BARREL, 0)
         # dtheta/dl_Y are per mm: per m they are 1000 times as large
         k2, k4 = dtheta2[i] / MM, dtheta4[i] / MM
-        for part, (A, B, S, H, Cy, Rd) in numba.literal_unroll(((0, (gA, gB, gS, gH, gC, gR)),
-                                                                 (1, (iA, iB, iS, iH, iC, iR)))):
-            Q[i, part, 0] = A[1][1]                                  # about O1, the origin: y
-            Q[i, part, 1] = (k2 * _dot(z1, _about(B[1], O2, B[0])) + k4 * _dot(z1, _about(Cy[1], O4, Cy[0]))
+        for part, (A, B, S, H, Cy, Rd) in numba.literal_unroll(((GRAVITY, (gA, gB, gS, gH, gC, gR)),
+                                                                 (INERTIA, (iA, iB, iS, iH, iC, iR)))):
+            Q[i, part, Q_THETA1] = A[1][1]                           # about O1, the origin: y
+            Q[i, part, Q_L_Y] = (k2 * _dot(z1, _about(B[1], O2, B[0])) + k4 * _dot(z1, _about(Cy[1], O4, Cy[0]))
                              + _dot(x_cyl, Rd[0]))
-            Q[i, part, 2] = _dot(x_boom, S[0])
-            Q[i, part, 3] = _dot(z1, _about(H[1], O3, H[0]))
+            Q[i, part, Q_L_S] = _dot(x_boom, S[0])
+            Q[i, part, Q_THETA3] = _dot(z1, _about(H[1], O3, H[0]))
         if has_wrench:
-            Fr = (wrench[i, 0], wrench[i, 1], wrench[i, 2])
-            M3 = (wrench[i, 3], wrench[i, 4], wrench[i, 5])
+            Fr = (wrench[i, FORCE], wrench[i, FORCE + 1], wrench[i, FORCE + 2])
+            M3 = (wrench[i, MOMENT], wrench[i, MOMENT + 1], wrench[i, MOMENT + 2])
             k0, k1, k2_ = cross(O3[0], O3[1], O3[2], Fr[0], Fr[1], Fr[2])
             N0 = (M3[0] + k0, M3[1] + k1, M3[2] + k2_)               # about the origin
-            Q[i, 2, 0] = -N0[1]
-            Q[i, 2, 1] = -k2 * _dot(z1, _about(N0, O2, Fr))
-            Q[i, 2, 2] = -_dot(x_boom, Fr)
-            Q[i, 2, 3] = -_dot(z1, M3)
+            Q[i, CUTTING, Q_THETA1] = -N0[1]
+            Q[i, CUTTING, Q_L_Y] = -k2 * _dot(z1, _about(N0, O2, Fr))
+            Q[i, CUTTING, Q_L_S] = -_dot(x_boom, Fr)
+            Q[i, CUTTING, Q_THETA3] = -_dot(z1, M3)
         else:
-            Q[i, 2, 0] = Q[i, 2, 1] = Q[i, 2, 2] = Q[i, 2, 3] = 0.0
+            Q[i, CUTTING, Q_THETA1] = Q[i, CUTTING, Q_L_Y] = Q[i, CUTTING, Q_L_S] = Q[i, CUTTING, Q_THETA3] = 0.0
 
 
 #: The pick-force sums may be reordered (``reassoc``): LLVM then vectorizes the loop over the picks.
-_SUMS = dict(cache=True, nogil=True, error_model="numpy", fastmath={"contract", "reassoc"})
+_SUMS = dict(nogil=True, fastmath={"contract", "reassoc"})
 
 
-@numba.njit(**_SUMS)
+@jit(**_SUMS)
 def _moment_sums(r1, F, i, p):
     """``W = sum_j r1_j F_j^T`` (row-major 9-tuple) and ``sum_j F_j`` of state i: flat ``r1`` (3 p,), ``F``
     (n, 3 p), unsigned indices (no negative-index checks: the loop vectorizes)."""
@@ -220,7 +243,7 @@ def _moment_sums(r1, F, i, p):
     return (w00, w01, w02, w10, w11, w12, w20, w21, w22), (f0, f1, f2)
 
 
-@numba.njit(**_SUMS)
+@jit(**_SUMS)
 def pick_wrench(head, r1, F, out):
     """The rock's forces on the picks as one wrench at O3, per state, into ``out`` ``(n, 6)``: ``Fr = sum F_j``
     (N) and ``M3 = sum (R r1_j) x F_j`` (N m), inertial.
@@ -233,12 +256,12 @@ def pick_wrench(head, r1, F, out):
     flat, rf = F.reshape(n, 3 * p), r1.reshape(3 * p)
     for i in range(n):
         (w00, w01, w02, w10, w11, w12, w20, w21, w22), (f0, f1, f2) = _moment_sums(rf, flat, i, p)
-        # A = R W (row d of R times column e of W); R is row-major in head[i, 3:12]
-        A01 = head[i, 3] * w01 + head[i, 4] * w11 + head[i, 5] * w21
-        A02 = head[i, 3] * w02 + head[i, 4] * w12 + head[i, 5] * w22
-        A10 = head[i, 6] * w00 + head[i, 7] * w10 + head[i, 8] * w20
-        A12 = head[i, 6] * w02 + head[i, 7] * w12 + head[i, 8] * w22
-        A20 = head[i, 9] * w00 + head[i, 10] * w10 + head[i, 11] * w20
-        A21 = head[i, 9] * w01 + head[i, 10] * w11 + head[i, 11] * w21
-        out[i, 0], out[i, 1], out[i, 2] = f0, f1, f2
-        out[i, 3], out[i, 4], out[i, 5] = (A12 - A21) * MM, (A20 - A02) * MM, (A01 - A10) * MM
+        # A = R W (row d of R times column e of W); R is row-major in the head link's rotation
+        A01 = head[i, ROTATION] * w01 + head[i, ROTATION + 1] * w11 + head[i, ROTATION + 2] * w21
+        A02 = head[i, ROTATION] * w02 + head[i, ROTATION + 1] * w12 + head[i, ROTATION + 2] * w22
+        A10 = head[i, ROTATION + 3] * w00 + head[i, ROTATION + 4] * w10 + head[i, ROTATION + 5] * w20
+        A12 = head[i, ROTATION + 3] * w02 + head[i, ROTATION + 4] * w12 + head[i, ROTATION + 5] * w22
+        A20 = head[i, ROTATION + 6] * w00 + head[i, ROTATION + 7] * w10 + head[i, ROTATION + 8] * w20
+        A21 = head[i, ROTATION + 6] * w01 + head[i, ROTATION + 7] * w11 + head[i, ROTATION + 8] * w21
+        out[i, FORCE], out[i, FORCE + 1], out[i, FORCE + 2] = f0, f1, f2
+        out[i, MOMENT], out[i, MOMENT + 1], out[i, MOMENT + 2] = (A12 - A21) * MM, (A20 - A02) * MM, (A01 - A10) * MM

@@ -25,7 +25,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..kinematics.chain import BARREL, BOOM, HEAD, ROD, SLEEVE, TURNTABLE, LinkMotion
+from ..kinematics.chain import LinkMotion
+from ..kinematics.layout import BARREL, BOOM, HEAD, ROD, SLEEVE, TURNTABLE
 from ..model.bodies import Dynamics
 from .kernel import MM
 

@@ -3,7 +3,8 @@ the origin, of all six moving bodies -- the one routine the picks, the 3-D scene
 dynamics are built on (this is its readable NumPy form; :mod:`~roadheader.kinematics.kernel` is the compiled
 one, and the tests hold the two to 1e-12).
 
-Bodies and frames (MODEL.md "Bodies and forces"; :data:`~roadheader.model.bodies.BODY_NAMES` order)::
+Bodies and frames (MODEL.md "Bodies and forces"; :data:`~roadheader.model.bodies.BODY_NAMES` order, the
+indices :data:`~roadheader.kinematics.layout.BODIES`)::
 
     turntable        O1                       R1 = Ry(theta1)     revolute about y at O1
     boom             O2 = O1 + R1 l_Z e1      R1 R2               revolute about the turntable's z at O2
@@ -39,11 +40,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..model.bodies import BODY_NAMES
 from ..model.geometry import Geometry
 from ..model.rotations import Ry, Rz, as_float
-
-TURNTABLE, BOOM, SLEEVE, HEAD, BARREL, ROD = range(len(BODY_NAMES))
+from .layout import BODIES, HEAD, LINK
 
 
 @dataclass(frozen=True)
@@ -65,13 +64,23 @@ class LinkMotion:
 
     def pack(self) -> np.ndarray:
         """The motion as the compiled kernels' packed ``(n, 6, 24)`` float64 array (C-contiguous): per body
-        origin, rotation (row-major), omega, alpha, velocity, acceleration (:mod:`~roadheader.kinematics.kernel`).
+        (:data:`~roadheader.kinematics.layout.BODIES`) the fields of :data:`~roadheader.kinematics.layout.LINK`.
         The compiled kinematics fills that array itself: it is returned as it is."""
         if self.packed is not None:
             return self.packed
         n = self.origin.shape[0]
-        return np.ascontiguousarray(np.concatenate([self.origin, self.rotation.reshape(n, 6, 9), self.omega,
-                                                    self.alpha, self.velocity, self.acceleration], axis=-1))
+        out = np.empty((n, BODIES.size, LINK.size))
+        for name, size in LINK:
+            out[..., LINK.slice(name)] = getattr(self, name).reshape(n, BODIES.size, size)
+        return out
+
+    @classmethod
+    def unpack(cls, links: np.ndarray) -> LinkMotion:
+        """Views of a packed ``(n, 6, 24)`` link array (:meth:`pack`)."""
+        n = links.shape[0]
+        shape = {"rotation": (n, BODIES.size, 3, 3)}
+        return cls(**{name: links[..., LINK.slice(name)].reshape(shape.get(name, (n, BODIES.size, 3)))
+                      for name in LINK.names}, packed=links)
 
     def points(self, body: int, r) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Position, velocity, acceleration ``(n, m, 3)`` of points ``r`` ``(m, 3)`` mm fixed in ``body``."""

@@ -21,18 +21,19 @@ a loop variable is spilled to memory); the pick loop runs on flat arrays with
 unsigned indices (a signed index is checked for wraparound, which stops LLVM
 vectorizing the loop).
 
-Layout: ``geo`` from :func:`pack`; ``states`` ``(12, n_states)`` in
-:data:`~roadheader.kinematics.forward.STATE_ORDER`; ``r1`` ``(n_picks, 3)``;
-outputs ``links`` ``(n_states, 6, 24)`` (per body: origin 3, rotation 9 row-major,
-omega 3, alpha 3, velocity 3, acceleration 3), ``position``, ``velocity``,
-``acceleration`` ``(n_states, n_picks, 3)`` (the drivers take ``r1`` and these
-three as their flat C-order views: :func:`run` passes them so; numba would compile
-any other shape without complaint, so call the drivers through :func:`run`, or
-as :func:`~roadheader.kinematics.model.forward_kinematics` does), ``loop`` ``(9, n_states)`` =
-theta2, omega2, alpha2, theta4, omega4, alpha4, b1, dtheta2/dl_Y, dtheta4/dl_Y,
-and ``flags`` ``(n_states,)`` int8, a bit set: :data:`UNREACHABLE`, :data:`SINGULAR`,
-:data:`INVALID` (a state value non-finite, beyond :mod:`~roadheader.model.bounds`,
-or outside ``[limits]``; such states are still evaluated, their NaN propagating).
+Layout (:mod:`~roadheader.kinematics.layout`, every packed array defined once): ``geo`` from :func:`pack`
+(:data:`~roadheader.kinematics.layout.GEOMETRY`); ``states`` ``(12, n_states)`` in
+:data:`~roadheader.kinematics.layout.STATES` order; ``r1`` ``(n_picks, 3)``; outputs ``links``
+``(n_states, 6, 24)`` (bodies :data:`~roadheader.kinematics.layout.BODIES`, fields
+:data:`~roadheader.kinematics.layout.LINK`: origin 3, rotation 9 row-major, omega 3, alpha 3, velocity 3,
+acceleration 3), ``position``, ``velocity``, ``acceleration`` ``(n_states, n_picks, 3)`` (the drivers take
+``r1`` and these three as their flat C-order views: :func:`run` passes them so; numba would compile any other
+shape without complaint, so call the drivers through :func:`run`, or as
+:func:`~roadheader.kinematics.model.forward_kinematics` does), ``loop`` ``(9, n_states)``
+(:data:`~roadheader.kinematics.layout.LOOP`: theta2, omega2, alpha2, theta4, omega4, alpha4, b1,
+dtheta2/dl_Y, dtheta4/dl_Y), and ``flags`` ``(n_states,)`` int8, a bit set: :data:`UNREACHABLE`,
+:data:`SINGULAR`, :data:`INVALID` (a state value non-finite, beyond :mod:`~roadheader.model.bounds`, or
+outside ``[limits]``; such states are still evaluated, their NaN propagating).
 """
 
 from __future__ import annotations
@@ -43,35 +44,46 @@ import threading
 
 import numba
 import numpy as np
+from numba.np.unsafe.ndarray import to_fixed_tuple
 
-from ..compiled import OPTIONS, cross, half_open, inline, jit, rot, rot_z
+from ..compiled import cross, half_open, inline, jit, rot, rot_z
 from ..model import bounds
 from ..model.geometry import Geometry
+from .layout import (
+    ACCELERATION, ALPHA, ALPHA1, ALPHA3, BARREL, BOOM, GEOMETRY, G_A, G_BOUNDS, G_BRANCH, G_COS_PHI, G_D, G_HI,
+    G_LIMIT_L_S, G_LIMIT_L_Y, G_LIMIT_THETA1, G_LO, G_L_J, G_L_Z, G_R2, G_R3, G_R4, G_SIN_PHI, HEAD, LINK, LOOP,
+    LOOP_ALPHA2, LOOP_ALPHA4, LOOP_B1, LOOP_DTHETA2, LOOP_DTHETA4, LOOP_OMEGA2, LOOP_OMEGA4, LOOP_THETA2,
+    LOOP_THETA4, L_S, L_S_DDOT, L_S_DOT, L_Y, L_Y_DDOT, L_Y_DOT, OMEGA, OMEGA1, OMEGA3, ORIGIN, ROD, ROTATION,
+    SLEEVE, THETA1, THETA3, TURNTABLE, VELOCITY,
+)
 from .loop import SINGULAR_TOLERANCE
 
 OK, UNREACHABLE, SINGULAR, INVALID = 0, 1, 2, 4
 #: Unsigned index constants: numba checks every signed array index for a negative value (wraparound).
 U1, U2, U3 = np.uint64(1), np.uint64(2), np.uint64(3)
-#: Per-body fields of the packed link array, and their slices.
-LINK_SIZE = 24
-ORIGIN, ROTATION, OMEGA, ALPHA, VELOCITY, ACCELERATION = (slice(0, 3), slice(3, 12), slice(12, 15), slice(15, 18),
-                                                          slice(18, 21), slice(21, 24))
-LOOP_ROWS = 9
-#: Bound per state row (STATE_ORDER: angle, rate, acceleration of slew, lift, sleeve, head).
+#: The sizes of the packed arrays (:mod:`~roadheader.kinematics.layout`).
+LINK_SIZE, LOOP_ROWS, GEO_SIZE = LINK.size, LOOP.size, GEOMETRY.size
+#: Bound per state row (:data:`~roadheader.kinematics.layout.STATES`: angle, rate, acceleration of slew, lift,
+#: sleeve, head).
 STATE_BOUNDS = np.array([bounds.MAX_ANGLE, bounds.MAX_ANGULAR_RATE, bounds.MAX_ANGULAR_ACCEL,
                          bounds.MAX_LENGTH, bounds.MAX_LINEAR_RATE, bounds.MAX_LINEAR_ACCEL,
                          bounds.MAX_LENGTH, bounds.MAX_LINEAR_RATE, bounds.MAX_LINEAR_ACCEL,
                          bounds.MAX_ANGLE, bounds.MAX_ANGULAR_RATE, bounds.MAX_ANGULAR_ACCEL])
-GEO_SIZE = 39
 
 
 def pack(geom: Geometry, limits: np.ndarray) -> np.ndarray:
-    """The kernel's geometry vector (float64, :data:`GEO_SIZE`): l_Z, l_J, r2, r3, r4, d, K0, A, cos phi,
-    sin phi, branch, lo, hi, the 12 state bounds, and ``limits`` ``(3, 2)`` (l_Y, l_S, theta1; +-inf where
-    none)."""
+    """The kernel's geometry vector (float64, :data:`~roadheader.kinematics.layout.GEOMETRY`) of ``geom``,
+    with ``limits`` ``(3, 2)`` (l_Y, l_S, theta1; +-inf where none)."""
     c = geom.loop
-    return np.array([geom.l_Z, geom.l_J, *geom.r2, *geom.r3, *geom.r4, *c.d, c.K0, c.A, math.cos(c.phi),
-                     math.sin(c.phi), c.branch, *c.interval, *STATE_BOUNDS, *np.asarray(limits).ravel()])
+    lim = np.asarray(limits, dtype=float).reshape(3, 2)
+    values = {"l_Z": geom.l_Z, "l_J": geom.l_J, "r2": geom.r2, "r3": geom.r3, "r4": geom.r4, "d": c.d, "K0": c.K0,
+              "A": c.A, "cos_phi": math.cos(c.phi), "sin_phi": math.sin(c.phi), "branch": c.branch,
+              "lo": c.interval[0], "hi": c.interval[1], "bounds": STATE_BOUNDS, "limit_l_Y": lim[0],
+              "limit_l_S": lim[1], "limit_theta1": lim[2]}
+    geo = np.empty(GEOMETRY.size)
+    for name, _ in GEOMETRY:
+        geo[GEOMETRY.slice(name)] = values[name]
+    return geo
 
 
 @inline
@@ -105,9 +117,9 @@ def _slide(w, v, a, u0, u1, u2, rate, accel):
 def _loop_closure(g, lY, lYd, lYdd, th2, use_given):
     """The loop (loop.py): flag bits, then theta2, cos, sin, omega2, alpha2, theta4, cos, sin, omega4, alpha4,
     b1, dtheta2/dl_Y, dtheta4/dl_Y.  ``g`` is the packed geometry as a tuple; ``th2`` used if ``use_given``."""
-    r3x, r3y = g[5], g[6]  # r3[2] and d[2] cancel: the cylinder moves in a plane normal to z
-    dx, dy = g[11], g[12]
-    A, cphi, sphi, branch, lo, hi = g[15], g[16], g[17], g[18], g[19], g[20]
+    r3x, r3y = g[G_R3], g[G_R3 + 1]  # r3[2] and d[2] cancel: the cylinder moves in a plane normal to z
+    dx, dy = g[G_D], g[G_D + 1]
+    A, cphi, sphi, branch, lo, hi = g[G_A], g[G_COS_PHI], g[G_SIN_PHI], g[G_BRANCH], g[G_LO], g[G_HI]
     flag = OK
     # x = K3 / A and sqrt(1 - x^2) as loop.closure: exact near the ends
     below, above = (hi - lY) * (hi + lY) / A, (lY - lo) * (lY + lo) / A
@@ -145,8 +157,9 @@ def _loop_closure(g, lY, lYd, lYdd, th2, use_given):
 
 @inline
 def _chain(g, th1, w1, a1, c2, s2, w2, a2, lS, lSd, lSdd, th3, w3, a3, c4, s4, w4, a4, lY, lYd, lYdd):
-    """The six links (chain.py), each as (origin, rotation 9-tuple row-major, omega, alpha, v, a)."""
-    l_Z, l_J = g[0], g[1]
+    """The six links (chain.py) in :data:`~roadheader.kinematics.layout.BODIES` order, each as (origin, rotation
+    9-tuple row-major, omega, alpha, v, a)."""
+    l_Z, l_J = g[G_L_Z], g[G_L_J]
     c1, s1 = math.cos(th1), math.sin(th1)
     zero = (0.0, 0.0, 0.0)
     R1 = (c1, 0.0, s1, 0.0, 1.0, 0.0, -s1, 0.0, c1)
@@ -161,11 +174,11 @@ def _chain(g, th1, w1, a1, c2, s2, w2, a2, lS, lSd, lSdd, th3, w3, a3, c4, s4, w
     o, v, a = _carry(o, w_b, al_b, v, a, L * Rb[0], L * Rb[3], L * Rb[6])
     v, a = _slide(w_b, v, a, Rb[0], Rb[3], Rb[6], lSd, lSdd)
     sleeve = (o, Rb, w_b, al_b, v, a)
-    r0, r1_, r2_ = rot(Rb, g[2], g[3], g[4])
+    r0, r1_, r2_ = rot(Rb, g[G_R2], g[G_R2 + 1], g[G_R2 + 2])
     o, v, a = _carry(o, w_b, al_b, v, a, r0, r1_, r2_)
     w_h, al_h = _spin(w_b, al_b, Rb[2], Rb[5], Rb[8], w3, a3)
     head = (o, rot_z(Rb, math.cos(th3), math.sin(th3)), w_h, al_h, v, a)
-    r0, r1_, r2_ = rot(R1, g[8], g[9], g[10])
+    r0, r1_, r2_ = rot(R1, g[G_R4], g[G_R4 + 1], g[G_R4 + 2])
     o, v, a = _carry(zero, w_t, al_t, zero, zero, r0, r1_, r2_)
     Rc = rot_z(R1, c4, s4)
     w_c, al_c = _spin(w_t, al_t, zt0, zt1, zt2, w4, a4)
@@ -179,10 +192,13 @@ def _chain(g, th1, w1, a1, c2, s2, w2, a2, lS, lSd, lSdd, th3, w3, a3, c4, s4, w
 @inline
 def _within(g, th1, w1, a1, lY, lYd, lYdd, lS, lSd, lSdd, th3, w3, a3):
     """Every state value finite and within the physical bounds, and the strokes within ``[limits]``."""
-    return (abs(th1) <= g[21] and abs(w1) <= g[22] and abs(a1) <= g[23] and abs(lY) <= g[24] and abs(lYd) <= g[25]
-            and abs(lYdd) <= g[26] and abs(lS) <= g[27] and abs(lSd) <= g[28] and abs(lSdd) <= g[29]
-            and abs(th3) <= g[30] and abs(w3) <= g[31] and abs(a3) <= g[32]
-            and g[33] <= lY <= g[34] and g[35] <= lS <= g[36] and g[37] <= th1 <= g[38])
+    b = G_BOUNDS
+    return (abs(th1) <= g[b + THETA1] and abs(w1) <= g[b + OMEGA1] and abs(a1) <= g[b + ALPHA1]
+            and abs(lY) <= g[b + L_Y] and abs(lYd) <= g[b + L_Y_DOT] and abs(lYdd) <= g[b + L_Y_DDOT]
+            and abs(lS) <= g[b + L_S] and abs(lSd) <= g[b + L_S_DOT] and abs(lSdd) <= g[b + L_S_DDOT]
+            and abs(th3) <= g[b + THETA3] and abs(w3) <= g[b + OMEGA3] and abs(a3) <= g[b + ALPHA3]
+            and g[G_LIMIT_L_Y] <= lY <= g[G_LIMIT_L_Y + 1] and g[G_LIMIT_L_S] <= lS <= g[G_LIMIT_L_S + 1]
+            and g[G_LIMIT_THETA1] <= th1 <= g[G_LIMIT_THETA1 + 1])
 
 
 @inline
@@ -192,40 +208,40 @@ def _evaluate(lo, hi, geo, states, r1, theta2_given, use_given, links, position,
     The whole per-state work is in this one loop, with only scalars passed to the helpers: an array passed to
     a helper per state would cost numba an atomic reference count per array per call.
     """
-    g = (geo[0], geo[1], geo[2], geo[3], geo[4], geo[5], geo[6], geo[7], geo[8], geo[9], geo[10], geo[11], geo[12],
-         geo[13], geo[14], geo[15], geo[16], geo[17], geo[18], geo[19], geo[20], geo[21], geo[22], geo[23], geo[24],
-         geo[25], geo[26], geo[27], geo[28], geo[29], geo[30], geo[31], geo[32], geo[33], geo[34], geo[35], geo[36],
-         geo[37], geo[38])
+    g = to_fixed_tuple(geo, GEO_SIZE)
     flagged = 0
     for i in range(lo, hi):
-        th1, w1, a1 = states[0, i], states[1, i], states[2, i]
-        lY, lYd, lYdd = states[3, i], states[4, i], states[5, i]
-        lS, lSd, lSdd = states[6, i], states[7, i], states[8, i]
-        th3, w3, a3 = states[9, i], states[10, i], states[11, i]
+        th1, w1, a1 = states[THETA1, i], states[OMEGA1, i], states[ALPHA1, i]
+        lY, lYd, lYdd = states[L_Y, i], states[L_Y_DOT, i], states[L_Y_DDOT, i]
+        lS, lSd, lSdd = states[L_S, i], states[L_S_DOT, i], states[L_S_DDOT, i]
+        th3, w3, a3 = states[THETA3, i], states[OMEGA3, i], states[ALPHA3, i]
         flag, th2, c2, s2, w2, a2, th4, c4, s4, w4, a4, b1, k2, k4 = _loop_closure(
             g, lY, lYd, lYdd, theta2_given[i], use_given)
         if not _within(g, th1, w1, a1, lY, lYd, lYdd, lS, lSd, lSdd, th3, w3, a3):
             flag |= INVALID
         flags[i] = flag
         flagged += flag != OK
-        loop[0, i], loop[1, i], loop[2, i], loop[3, i], loop[4, i] = th2, w2, a2, th4, w4
-        loop[5, i], loop[6, i], loop[7, i], loop[8, i] = a4, b1, k2, k4
+        (loop[LOOP_THETA2, i], loop[LOOP_OMEGA2, i], loop[LOOP_ALPHA2, i], loop[LOOP_THETA4, i],
+         loop[LOOP_OMEGA4, i], loop[LOOP_ALPHA4, i], loop[LOOP_B1, i], loop[LOOP_DTHETA2, i],
+         loop[LOOP_DTHETA4, i]) = th2, w2, a2, th4, w4, a4, b1, k2, k4
         bodies = _chain(g, th1, w1, a1, c2, s2, w2, a2, lS, lSd, lSdd, th3, w3, a3, c4, s4, w4, a4, lY, lYd, lYdd)
         # Unrolled at compile time: each body's stores use constant indices.
-        for b, body in numba.literal_unroll(((0, bodies[0]), (1, bodies[1]), (2, bodies[2]), (3, bodies[3]),
-                                             (4, bodies[4]), (5, bodies[5]))):
+        for b, body in numba.literal_unroll(((TURNTABLE, bodies[TURNTABLE]), (BOOM, bodies[BOOM]),
+                                             (SLEEVE, bodies[SLEEVE]), (HEAD, bodies[HEAD]),
+                                             (BARREL, bodies[BARREL]), (ROD, bodies[ROD]))):
             o, R, w, al, v, a = body
-            links[i, b, 0], links[i, b, 1], links[i, b, 2] = o
-            (links[i, b, 3], links[i, b, 4], links[i, b, 5], links[i, b, 6], links[i, b, 7], links[i, b, 8],
-             links[i, b, 9], links[i, b, 10], links[i, b, 11]) = R
-            links[i, b, 12], links[i, b, 13], links[i, b, 14] = w
-            links[i, b, 15], links[i, b, 16], links[i, b, 17] = al
-            links[i, b, 18], links[i, b, 19], links[i, b, 20] = v
-            links[i, b, 21], links[i, b, 22], links[i, b, 23] = a
+            links[i, b, ORIGIN], links[i, b, ORIGIN + 1], links[i, b, ORIGIN + 2] = o
+            (links[i, b, ROTATION], links[i, b, ROTATION + 1], links[i, b, ROTATION + 2], links[i, b, ROTATION + 3],
+             links[i, b, ROTATION + 4], links[i, b, ROTATION + 5], links[i, b, ROTATION + 6],
+             links[i, b, ROTATION + 7], links[i, b, ROTATION + 8]) = R
+            links[i, b, OMEGA], links[i, b, OMEGA + 1], links[i, b, OMEGA + 2] = w
+            links[i, b, ALPHA], links[i, b, ALPHA + 1], links[i, b, ALPHA + 2] = al
+            links[i, b, VELOCITY], links[i, b, VELOCITY + 1], links[i, b, VELOCITY + 2] = v
+            links[i, b, ACCELERATION], links[i, b, ACCELERATION + 1], links[i, b, ACCELERATION + 2] = a
         # the picks, carried by the head link (points fixed in the head)
         # Flat arrays and unsigned indices: a constant stride and no negative-index checks let LLVM
         # vectorize this loop over the picks (r1 is (3 p,), the outputs (3 n p,)).
-        (o0, o1, o2), R, (w0, w1_, w2_), (al0, al1, al2), (v0, v1, v2), (a0, a1_, a2_) = bodies[3]
+        (o0, o1, o2), R, (w0, w1_, w2_), (al0, al1, al2), (v0, v1, v2), (a0, a1_, a2_) = bodies[HEAD]
         p = np.uint64(r1.shape[0]) // U3
         base = np.uint64(i) * p * U3
         for j in range(p):
@@ -243,7 +259,7 @@ def _evaluate(lo, hi, geo, states, r1, theta2_given, use_given, links, position,
     return flagged
 
 
-@numba.njit(**OPTIONS)
+@jit()
 def _evaluate_block(lo, hi, geo, states, r1, theta2_given, use_given, links, position, velocity, acceleration,
                     loop, flags):
     # A function of its own, called once per block of states: numba's parfor analysis cannot follow the

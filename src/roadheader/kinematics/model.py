@@ -106,10 +106,7 @@ class Data:
 
 def unpack_links(links: np.ndarray) -> LinkMotion:
     """Views of a packed ``(n, 6, 24)`` link array as a :class:`~roadheader.kinematics.chain.LinkMotion`."""
-    n = links.shape[0]
-    return LinkMotion(links[..., kernel.ORIGIN], links[..., kernel.ROTATION].reshape(n, 6, 3, 3),
-                      links[..., kernel.OMEGA], links[..., kernel.ALPHA], links[..., kernel.VELOCITY],
-                      links[..., kernel.ACCELERATION], packed=links)
+    return LinkMotion.unpack(links)
 
 
 def forward_kinematics(model: Model, data: Data, threads: int = 1) -> Data:

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..planning.workspace import tip_circles
-from ..kinematics.chain import BARREL, BOOM, HEAD, ROD, SLEEVE, TURNTABLE
+from ..kinematics.layout import BARREL, BOOM, HEAD, ROD, SLEEVE, TURNTABLE
 from ..kinematics.forward import ForwardResult
 from ..model.machine import Machine
 

@@ -1,0 +1,51 @@
+"""The packed arrays of the cutting kernel, each defined once: its per-state output rows, the pick data it
+reads, the grid's frame, and the state a run carries from chunk to chunk.
+
+Per-state rows are a :class:`~roadheader.compiled.Layout` with its offsets as module-level ints (numba
+freezes them as constants).  Per-pick data and the carried state are structured dtypes (numba reads their
+fields by name); a new cutting model adds its fields here, and the kernel, :mod:`~roadheader.cutting.loads`
+and the tests read them by name.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from ..compiled import Layout
+from ..kinematics.layout import LINK, WRENCH
+
+#: The kernel's per-state output ``(STATE.size, n)``: the head drive's torque against cutting T3 (N m), the
+#: power the rock absorbs P (kW), the picks in rock, the volume removed in the step (mm^3), and the rock's
+#: forces on the picks as one wrench at O3 (:data:`~roadheader.kinematics.layout.WRENCH`: force N, moment N m).
+STATE = Layout(("T3", 1), ("P", 1), ("n_cutting", 1), ("dV", 1), ("wrench", WRENCH.size))
+S_T3, S_P, S_N_CUTTING, S_DV, S_WRENCH = STATE.offsets
+
+#: One pick as the kernel reads it (head frame, mm): tip ``r1``, outward ``axis``, the envelope's outward
+#: ``normal`` at the tip, the footprint's two ends ``foot``, the cutting coefficient ``coef`` (N/mm^2, Fc = coef
+#: d^2) and ``normal_ratio`` (Fn / Fc) of the rock, and, derived from the rest, ``reach`` (the farthest a
+#: footprint end is from the tip) and ``radius`` (the tip's distance from O3: the deepest cut it can make).
+PICK = np.dtype([("r1", np.float64, (3,)), ("axis", np.float64, (3,)), ("normal", np.float64, (3,)),
+                 ("foot", np.float64, (2, 3)), ("coef", np.float64), ("normal_ratio", np.float64),
+                 ("reach", np.float64), ("radius", np.float64)])
+
+#: What a run carries from one state to the next (and so from chunk to chunk), one record: the head link at
+#: the state before (:data:`~roadheader.kinematics.layout.LINK`), whether there is one (``started``), and the
+#: passes so far.
+RUN = np.dtype([("head", np.float64, (LINK.size,)), ("started", np.int8), ("passes", np.int64)])
+
+#: What a run carries per pick: its tip's x at the state before (mm), its current pass (``pass_id``; a pass is
+#: a run of consecutive states in which it removes rock), whether it removed rock at the state before
+#: (``cutting``), and the volume it removed so far (mm^3).
+PICK_RUN = np.dtype([("tip_x", np.float64), ("pass_id", np.int64), ("cutting", np.int8), ("volume", np.float64)])
+
+
+class Frame(NamedTuple):
+    """Where the rock grid lies: cell (iy, iz) centred at ``(z0 + iz h, y0 + iy h)`` (mm, spacing ``h``), and the
+    uncut face's ``face_x`` (mm)."""
+
+    z0: float
+    y0: float
+    h: float
+    face_x: float
