@@ -30,13 +30,13 @@ import roadheader as rh
 from bench_kernel import best, machine_info
 from roadheader.cutting import kernel as cut_kernel
 from roadheader.cutting import layout as cut_layout
-from roadheader.cutting.loads import CutPicks, LoadsRun, StateSource, cutting_loads, head_range
+from roadheader.cutting.loads import CutPicks, LoadsRun, cutting_loads, head_range
 from roadheader.cutting.surface import BYTES_PER_CELL, DEFAULT_RESOLUTION, RockSurface
 from roadheader.kinematics import kernel
 from roadheader.kinematics.layout import BODIES, HEAD, LINK, LOOP
 from roadheader.kinematics.model import model_of
 from roadheader.model.machine import centre_machine
-from roadheader.motion.simulation import actuator_states
+from roadheader.motion.source import StateSource, actuator_states
 
 CHUNK = 4096
 

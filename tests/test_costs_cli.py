@@ -61,7 +61,7 @@ def test_loads_files_and_summary(capsys, tmp_path, short_cycle):
 def test_loads_from_states_follows_their_times(capsys, tmp_path, short_cycle):
     scenario = rh.load_scenario(str(short_cycle))
     t = scenario.times(0, scenario.n_states)
-    from roadheader.motion.simulation import actuator_states
+    from roadheader.motion.source import actuator_states
 
     states = {"t": t, **actuator_states(scenario, t)}
     path = tmp_path / "states.csv"
@@ -101,10 +101,16 @@ def test_bad_rock_file(capsys, tmp_path, short_cycle, changes, parts):
 
 def test_a_face_never_reached_warns(capsys, tmp_path, short_cycle):
     rock = rock_file(tmp_path, face=("x = 5350.0", "x = 20000.0"))
-    code, _, err = run(capsys, "loads", "-m", MACHINE, "-s", str(short_cycle), "-r", str(rock), "-o",
-                       str(tmp_path / "out"), "--no-figures")
+    code, text, err = run(capsys, "loads", "-m", MACHINE, "-s", str(short_cycle), "-r", str(rock), "-o",
+                          str(tmp_path / "out"), "--no-figures")
     assert code == 0
     assert err.startswith("warning: ") and "nothing was cut" in err and "20000" in err
+    # no state cut rock: the peak times are missing (empty cells), never NaN, and the printout says why
+    header, rows = read(tmp_path / "out" / "loads_summary.csv")
+    row = dict(zip(header, rows[0]))
+    assert row["t_torque_peak_s"] == row["t_power_peak_s"] == ""
+    assert not any(cell.lower() in ("nan", "none") for cell in rows[0])
+    assert text.count("no time: no pick cut rock") == 2 and "nan" not in text
 
 
 @pytest.mark.parametrize("argv, parts", [

@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 import roadheader as rh
 from samples import with_picks
 from roadheader.kinematics.forward import OUTPUT_NAMES
-from roadheader.kinematics.reference import PickMotion
+from roadheader.kinematics.results import PickMotion
 from roadheader.model.rotations import wrap_angle
 from strategies import l_Y_at, machines, states
 

@@ -195,3 +195,71 @@ def test_states_must_have_increasing_times():
         cutting_loads(machine, {"t": [0.0, 0.1, 0.1], "H": 0.0, "l_Y": 1900.0, "l_S": 1500.0}, rock)
     with pytest.raises(InputError, match="'t'"):
         cutting_loads(machine, {"H": [0.0], "l_Y": [1900.0], "l_S": [1500.0]}, rock)
+
+
+def test_a_run_with_no_cut_has_no_peak_times_and_says_why():
+    machine = rh.load_machine("transverse-72")
+    scenario = rh.load_scenario("cutting-cycle").replace(duration=0.5)
+    s = cutting_loads(machine, scenario, Rock("far", ucs=60.0, bts=5.0, face_x=20000.0)).summary
+    assert s.cutting_states == 0 and s.t_torque_peak is None and s.t_power_peak is None
+    row = s.row()
+    assert row["t_torque_peak_s"] is None and row["t_power_peak_s"] is None
+    assert not any(isinstance(v, float) and np.isnan(v) for v in row.values())
+    assert s.time_of("t_torque_peak") == "no time: no pick cut rock, so no peak"
+    cut = cutting_loads(machine, rh.load_scenario("cutting-cycle").replace(duration=3.0),
+                        rh.load_rock("sandstone-60")).summary
+    assert cut.cutting_states > 0 and cut.missing == {}
+    assert cut.time_of("t_torque_peak") == f"t = {cut.t_torque_peak:g} s"
+
+
+# --- the states: columns of one value per state or one for all ------------------------------------------
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+STATE_VALUES = {"H": 0.0, "l_Y": 1900.0, "l_S": 1500.0}
+
+
+@settings(max_examples=30, deadline=None)
+@given(n=st.integers(1, 5), lengths=st.fixed_dictionaries({k: st.one_of(st.none(), st.integers(0, 8))
+                                                           for k in STATE_VALUES}),
+       chunk=st.integers(1, 4))
+def test_state_columns_are_one_per_state_or_one_for_all(n, lengths, chunk):
+    """A column is a scalar (None here), one value, or one per state; any other length is an InputError naming
+    the column and the length it may have, before anything is cut (a longer column once wrote past the
+    kernel's buffers)."""
+    machine, rock = rh.load_machine("transverse-72"), rh.load_rock("sandstone-60")
+    states = {"t": 0.01 * np.arange(n)}
+    for k, size in lengths.items():
+        states[k] = STATE_VALUES[k] if size is None else np.full(size, STATE_VALUES[k])
+    bad = [k for k, size in lengths.items() if size is not None and size not in (1, n)]
+    if bad:
+        with pytest.raises(InputError, match=rf"^{bad[0]} has {lengths[bad[0]]} values; give one value per state "
+                                             rf"\({n}, as many as t\) or one for all") as info:
+            LoadsRun(machine, states, rock, chunk_states=chunk)
+        assert info.value.key == bad[0]
+        return
+    parts = list(LoadsRun(machine, states, rock, chunk_states=chunk))
+    assert sum(c.t.size for c in parts) == n
+    assert all(c.depth.shape == (c.t.size, machine.n_picks) and c.head.shape[0] == c.t.size for c in parts)
+    whole = cutting_loads(machine, states, rock)
+    np.testing.assert_array_equal(np.concatenate([c.T3_cut for c in parts]), whole.T3_cut)
+    assert all(whole.states[k].shape == (n,) for k in STATE_VALUES)
+
+
+def test_a_state_source_reads_in_time_order_in_any_chunks():
+    from roadheader.motion.source import StateSource, StateStream
+
+    scenario = rh.load_scenario("cutting-cycle").replace(duration=0.05)
+    whole = StateSource(scenario)
+    assert isinstance(whole, StateStream) and whole.n_states == scenario.n_states
+    parts = list(whole.chunks(7))
+    assert [c.start for c in parts] == list(range(0, scenario.n_states, 7))
+    np.testing.assert_array_equal(np.concatenate([c.t for c in parts]), scenario.time_grid())
+    for name, values in whole.chunk(0, scenario.n_states)[1].items():
+        np.testing.assert_array_equal(np.concatenate([c.states[name] for c in parts]), values, err_msg=name)
+    logged = StateSource({"t": [0.0, 0.5, 1.0], "H": 0.0, "l_Y": [1900.0], "l_S": [1500.0, 1501.0, 1502.0]},
+                         "log.csv")
+    (first, second) = logged.chunks(2)
+    assert second.start == 2 and second.states["l_Y"].tolist() == [1900.0] and second.states["l_S"].tolist() == [1502.0]
+    assert logged.where(1) == "log.csv: row 2: " and whole.where(2) == f"{scenario.source}: at t = 0.004 s: "

@@ -7,7 +7,7 @@ from hypothesis import strategies as st
 
 import roadheader as rh
 from roadheader.motion.profiles import ConstantRate, Trapezoid
-from roadheader.motion.simulation import actuator_states
+from roadheader.motion.source import actuator_states
 
 f = st.floats
 

@@ -17,7 +17,7 @@ from roadheader.io.loaders import load_section
 from roadheader.io.schemas.machine import machine_from_file_data
 from roadheader.io.schemas.section import section_from_file_data
 from roadheader.model import Limits
-from roadheader.motion.simulation import actuator_states
+from roadheader.motion.source import actuator_states
 from roadheader.planning.workspace import envelope, face_view, head_centre, outlines, section_coverage
 
 LIMITED = rh.load_machine("transverse-72")

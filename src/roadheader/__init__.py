@@ -36,7 +36,7 @@ _WHERE = {
     **dict.fromkeys(("reachable_interval", "solve_loop"), "roadheader.kinematics.loop"),
     **dict.fromkeys(("LinkMotion", "link_motion"), "roadheader.kinematics.chain"),
     **dict.fromkeys(("Data", "Model", "forward_kinematics"), "roadheader.kinematics.model"),
-    **dict.fromkeys(("PickMotion",), "roadheader.kinematics.reference"),
+    **dict.fromkeys(("PickMotion",), "roadheader.kinematics.results"),
     **dict.fromkeys(("UnreachableTargetError", "inverse"), "roadheader.kinematics.inverse"),
     **dict.fromkeys(("Scenario",), "roadheader.motion.scenario"),
     **dict.fromkeys(("Simulation", "simulate"), "roadheader.motion.simulation"),

@@ -30,66 +30,17 @@ import numpy as np
 
 from .. import checks
 from ..errors import InputError, RowError
-from ..kinematics.layout import HEAD, LINK
 from ..kinematics.forward import forward
+from ..kinematics.layout import HEAD, LINK
 from ..model.machine import Machine, centre_machine
 from ..motion.scenario import Scenario
-from ..motion.simulation import actuator_states
+from ..motion.source import StateSource, state_columns
 from . import kernel, layout
 from .rock import Rock
 from .surface import DEFAULT_RESOLUTION, RockSurface
 
 #: States per chunk: bounds a chunk's pick arrays to about 30 MB per 100 picks.
 CHUNK_STATES = 4096
-
-
-def state_columns(t: np.ndarray, states: Mapping[str, object]) -> dict[str, np.ndarray]:
-    """``t`` and the actuator states of consecutive states as columns ``(k,)`` (scalars broadcast): the input
-    columns of the tables a run writes."""
-    return {"t": t, **{k: np.broadcast_to(v, t.shape) for k, v in states.items()}}
-
-
-class StateSource:
-    """The states to cut, in time order: a :class:`~roadheader.motion.scenario.Scenario` (its grid, made chunk
-    by chunk), or a mapping of state columns with ``t`` (s, finite, strictly increasing)."""
-
-    def __init__(self, states: Scenario | Mapping[str, object], name: str = "(states)"):
-        if isinstance(states, Scenario):
-            self.scenario, self.columns, self.name = states, None, states.source
-            self.n_states = states.n_states
-            return
-        if not isinstance(states, Mapping) or "t" not in states:
-            raise InputError("states must be a Scenario or a mapping of state columns with 't' (s): the rock is "
-                             "cut in the order of t", key="states")
-        t = checks.real_array(states["t"], "t", ndim=1, finite=True)
-        if t.size == 0:
-            raise InputError("t is empty; give the time of every state", key="t")
-        bad = np.flatnonzero(np.diff(t) <= 0)
-        if bad.size:
-            i = int(bad[0]) + 1
-            raise InputError(f"t must be strictly increasing (the rock is cut in that order): row {i + 1} has "
-                             f"t = {t[i]:.10g} s after {t[i - 1]:.10g} s", key="t")
-        self.scenario, self.name = None, name
-        self.columns = {k: v for k, v in states.items() if k != "t"}
-        self.t = t
-        self.n_states = t.size
-
-    def where(self, i: int) -> str:
-        """Where state ``i`` is, for an error message: its row in the states, or its time in the scenario."""
-        if self.scenario is None:
-            return f"{self.name}: row {i + 1}: "
-        return f"{self.name}: at t = {self.scenario.times(i, i + 1)[0]:.10g} s: "
-
-    def chunk(self, lo: int, hi: int) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-        """Times ``(k,)`` and state columns of states ``lo .. hi - 1``."""
-        if self.scenario is not None:
-            t = self.scenario.times(lo, hi)
-            return t, actuator_states(self.scenario, t)
-        out = {}
-        for k, v in self.columns.items():
-            a = np.asarray(v)
-            out[k] = a[lo:hi] if a.ndim == 1 else a
-        return self.t[lo:hi], out
 
 
 @dataclass(frozen=True)
@@ -125,9 +76,8 @@ def head_range(machine: Machine, source: StateSource, chunk_states: int = 65536,
     centre = centre_machine(machine)
     lo_z = lo_y = np.inf
     hi_z = hi_y = hi_x = -np.inf
-    for lo in range(0, source.n_states, chunk_states):
-        _, cols = source.chunk(lo, lo + chunk_states)
-        p = _forward(centre, cols, source, lo, solver, 1).picks.position[:, 0]
+    for chunk in source.chunks(chunk_states):
+        p = _forward(centre, chunk.states, source, chunk.start, solver, 1).picks.position[:, 0]
         lo_z, hi_z = min(lo_z, p[:, 2].min()), max(hi_z, p[:, 2].max())
         lo_y, hi_y = min(lo_y, p[:, 1].min()), max(hi_y, p[:, 1].max())
         hi_x = max(hi_x, p[:, 0].max())
@@ -209,11 +159,11 @@ class LoadsSummary:
     specific_energy: float
     torque_mean: float
     torque_peak: float
-    t_torque_peak: float
+    t_torque_peak: float | None
     torque_fluctuation: float
     power_mean: float
     power_peak: float
-    t_power_peak: float
+    t_power_peak: float | None
     pick_cutting_fraction: np.ndarray
     pick_depth_mean: np.ndarray
     pick_depth_peak: np.ndarray
@@ -224,14 +174,23 @@ class LoadsSummary:
     resolution: float
     grid_shape: tuple[int, int]
     warnings: tuple[str, ...] = ()
+    #: The figures that have no value (None), with the reason: the peak times of a run in which no pick cut.
+    missing: dict[str, str] = field(default_factory=dict)
+
+    def time_of(self, name: str) -> str:
+        """A peak time (``t_torque_peak`` or ``t_power_peak``) as people read it: ``t = 1.25 s``, or why there is
+        none."""
+        value = getattr(self, name)
+        return f"t = {value:g} s" if value is not None else f"no time: {self.missing[name]}"
 
     @property
     def most_loaded(self) -> str:
         """The pick with the highest peak force."""
         return self.pick_names[int(np.argmax(self.pick_F_peak))]
 
-    def row(self) -> dict[str, float]:
-        """The per-run figures as one table row (loads_summary.csv)."""
+    def row(self) -> dict[str, float | str | None]:
+        """The per-run figures as one table row (loads_summary.csv); a missing figure (:attr:`missing`) is
+        None: an empty cell."""
         return {"n_states": self.n_states, "duration_s": self.duration, "cutting_states": self.cutting_states,
                 "energy_MJ": self.energy / 1e6, "volume_m3": self.volume, "specific_energy_MJ_m3": self.specific_energy,
                 "torque_mean_Nm": self.torque_mean, "torque_peak_Nm": self.torque_peak,
@@ -255,7 +214,7 @@ class _Totals:
         self.n = self.cutting = 0
         self.energy = self.volume = self.cutting_time = self.torque_sum = self.torque_sq = self.power_sum = 0.0
         self.torque_peak = self.power_peak = -np.inf
-        self.t_torque = self.t_power = np.nan
+        self.t_torque = self.t_power = None
         self.t_first = self.t_last = np.nan
         self.count, self.depth_sum, self.fc_sum = np.zeros(p), np.zeros(p), np.zeros(p)
         self.depth_peak, self.fc_peak, self.f_peak = np.zeros(p), np.zeros(p), np.zeros(p)
@@ -293,6 +252,7 @@ class _Totals:
                 rock: Rock) -> LoadsSummary:
         warnings = []
         k = self.cutting
+        missing = {} if k else dict.fromkeys(("t_torque_peak", "t_power_peak"), "no pick cut rock, so no peak")
         mean_t = self.torque_sum / k if k else 0.0
         var = max(self.torque_sq / k - mean_t**2, 0.0) if k else 0.0
         if self.volume <= 0.0:
@@ -306,23 +266,24 @@ class _Totals:
             energy=self.energy, volume=self.volume,
             specific_energy=self.energy / 1e6 / self.volume if self.volume > 0 else 0.0,
             torque_mean=mean_t, torque_peak=max(self.torque_peak, 0.0), t_torque_peak=self.t_torque,
-            torque_fluctuation=np.sqrt(var) / mean_t if mean_t > 0 else 0.0,
+            torque_fluctuation=float(np.sqrt(var) / mean_t) if mean_t > 0 else 0.0,
             power_mean=self.power_sum / k if k else 0.0, power_peak=max(self.power_peak, 0.0), t_power_peak=self.t_power,
             pick_cutting_fraction=self.count / max(self.n, 1), pick_depth_mean=self.depth_sum * per,
             pick_depth_peak=self.depth_peak, pick_Fc_mean=self.fc_sum * per, pick_Fc_peak=self.fc_peak,
             pick_F_peak=self.f_peak, pick_volume=pick_volume.copy(), resolution=surface.h, grid_shape=surface.shape,
-            warnings=tuple(warnings))
+            warnings=tuple(warnings), missing=missing)
 
 
 class LoadsRun:
     """A cutting run, chunk by chunk (module docstring): iterate it for :class:`LoadsChunk`s; afterwards
     ``summary`` (:class:`LoadsSummary`) and ``surface`` (the rock as the run left it) are set.
 
-    ``states``: a Scenario, or a mapping of state columns (names of :func:`~roadheader.forward`) with ``t``.
+    ``states``: a Scenario, or a mapping of state columns (names of :func:`~roadheader.forward`) with ``t``, or
+    their :class:`~roadheader.motion.source.StateSource`.
     ``resolution``: the rock grid's cell size, mm.
     """
 
-    def __init__(self, machine: Machine, states: Scenario | Mapping[str, object], rock: Rock, *,
+    def __init__(self, machine: Machine, states: Scenario | Mapping[str, object] | StateSource, rock: Rock, *,
                  resolution: float = DEFAULT_RESOLUTION, chunk_states: int = CHUNK_STATES, threads: int = 1,
                  solver: str = "closed-form", name: str = "(states)"):
         if not isinstance(machine, Machine):
@@ -330,7 +291,7 @@ class LoadsRun:
         if not isinstance(rock, Rock):
             raise InputError(f"rock must be a Rock, got {type(rock).__name__}", key="rock")
         self.machine, self.rock = machine, rock
-        self.source = StateSource(states, name)
+        self.source = states if isinstance(states, StateSource) else StateSource(states, name)
         self.chunk_states = checks.integer(chunk_states, "chunk_states", lo=1)
         self.threads, self.solver = threads, solver
         self.picks = CutPicks.of(machine, rock)
@@ -352,10 +313,10 @@ class LoadsRun:
         totals = _Totals(p)
         t_last = None
         V = 0.0
-        for lo in range(0, self.source.n_states, self.chunk_states):
-            t, cols = self.source.chunk(lo, lo + self.chunk_states)
+        for part in self.source.chunks(self.chunk_states):
+            t, cols = part.t, part.states
             # The head link is all the cutting kernel needs (it carries the picks itself).
-            res = _forward(centre_machine(m), cols, self.source, lo, self.solver, self.threads)
+            res = _forward(centre_machine(m), cols, self.source, part.start, self.solver, self.threads)
             n = t.size
             dt = np.diff(t, prepend=t[0] if t_last is None else t_last)
             t_last = t[-1]

@@ -13,9 +13,8 @@ import numpy as np
 
 from ..errors import InputError
 from ..model.machine import Machine
+from ..model.units import MM
 from .inverse import dynamics_of
-
-MM = 1e-3
 
 
 def _pinocchio():

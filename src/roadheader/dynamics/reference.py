@@ -28,7 +28,7 @@ import numpy as np
 from ..kinematics.chain import LinkMotion
 from ..kinematics.layout import BARREL, BOOM, HEAD, ROD, SLEEVE, TURNTABLE
 from ..model.bodies import Dynamics
-from .kernel import MM
+from ..model.units import MM
 
 #: The joints of the open tree: (kind, the body whose frame carries the axis and point, the bodies beyond).
 TREE = (

@@ -40,7 +40,8 @@ from .loop import (
     SOLVERS, LoopState, Solver, singular_error, singular_ratio, solve_loop, theta2_newton, unreachable_error,
 )
 from .model import model_of, unpack_links
-from .reference import PickMotion, pick_motion
+from .reference import pick_motion
+from .results import PickMotion
 
 SLEW_ANGLE = ("theta1", "omega1", "alpha1")
 SLEW_RACK = ("H", "H_dot", "H_ddot")
@@ -272,7 +273,7 @@ def forward(
 
     ``backend``: ``"compiled"``, ``"numpy"`` or ``"paper"`` (module docstring).
     ``threads``: threads for the compiled kernel (at most :func:`~roadheader.kinematics.kernel.available_threads`
-    are used).  ``out``: a :class:`~roadheader.kinematics.reference.PickMotion` of writeable C-contiguous float64
+    are used).  ``out``: a :class:`~roadheader.kinematics.results.PickMotion` of writeable C-contiguous float64
     ``(n_states, n_picks, 3)`` arrays to write the pick motion into (compiled backend), so that chunked runs
     reuse their buffers; anything else is an :class:`InputError`.
     """

@@ -20,7 +20,7 @@ from ..model.machine import Machine
 from ..model.values import cached, frozen
 from . import kernel
 from .chain import LinkMotion
-from .reference import PickMotion
+from .results import PickMotion
 
 
 class Model:

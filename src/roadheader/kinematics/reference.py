@@ -37,22 +37,11 @@ Each vector above is one array.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from ..model.geometry import Geometry
 from ..model.rotations import Ry, Rz, Sy, Sz, apply, as_float, e1
-
-
-@dataclass(frozen=True)
-class PickMotion:
-    """Pick tips in the inertial frame: ``position`` (mm), ``velocity`` (mm/s),
-    ``acceleration`` (mm/s^2), each ``(n_states, n_picks, 3)``."""
-
-    position: np.ndarray
-    velocity: np.ndarray
-    acceleration: np.ndarray
+from .results import PickMotion
 
 
 def pick_motion(

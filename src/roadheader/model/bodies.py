@@ -30,7 +30,7 @@ from ..errors import InputError
 from .bounds import MAX_INERTIA, MAX_LENGTH, MAX_MASS
 from .values import frozen, value_class
 
-#: The bodies in the order of every per-body array (and of :data:`roadheader.kinematics.chain.BODIES`).
+#: The bodies in the order of every per-body array (their indices: :data:`roadheader.kinematics.layout.BODIES`).
 BODY_NAMES = ("turntable", "boom", "sleeve", "head", "cylinder_barrel", "cylinder_rod")
 #: Relative tolerance of the inertia checks (positive definiteness, triangle inequality).
 INERTIA_RTOL = 1e-9

@@ -2,9 +2,10 @@
 
 Nothing is integrated: the actuator motions are given, so each time step is
 independent (MODEL.md "Calculation flow").  :func:`simulate` evaluates a whole
-run in memory; :func:`iter_chunks` yields it in consecutive chunks of states, so
-that runs of any length stream to disk in bounded memory (the chunks of a run
-equal the unsplit run, bit for bit).
+run in memory; :func:`iter_chunks` yields it in consecutive chunks of states (read
+from the run's :class:`~roadheader.motion.source.StateSource`), so that runs of any
+length stream to disk in bounded memory (the chunks of a run equal the unsplit run,
+bit for bit).
 """
 
 from __future__ import annotations
@@ -16,26 +17,19 @@ import numpy as np
 
 from .. import checks
 from ..errors import InputError, RowError
-from ..kinematics.forward import HEAD_STATES, LIFT, SLEEVE, SLEW_ANGLE, SLEW_RACK, ForwardResult, forward
+from ..kinematics.forward import ForwardResult, forward
+from ..kinematics.layout import BODIES, LINK, LOOP, STATES
 from ..kinematics.loop import Solver
 from ..model.machine import Machine
 from .scenario import Scenario
+from .source import StateSource
 
 #: States per chunk of :func:`iter_chunks` when not given: bounds one chunk's arrays to ~ 20 MB per pick-thousand.
 CHUNK_STATES = 4096
 #: Bytes per (state, pick) that an in-memory run holds: position, velocity, acceleration, speed.
 BYTES_PER_PICK_STATE = 10 * 8
-#: Bytes per state besides: the states, the links, the loop.
-BYTES_PER_STATE = (12 + 6 * 24 + 9 + 12) * 8
-
-
-def actuator_states(scenario: Scenario, t) -> dict[str, np.ndarray]:
-    """Position, rate and acceleration of every actuator at times ``t`` (s, ``(n_states,)``), by state name."""
-    out = {}
-    for triple in (SLEW_RACK if scenario.slew == "H" else SLEW_ANGLE, LIFT, SLEEVE, HEAD_STATES):
-        for name, values in zip(triple, scenario.profiles[triple[0]].evaluate(t)):
-            out[name] = values
-    return out
+#: Bytes per state besides: the actuator states by name and the packed states (12 each), the links, the loop.
+BYTES_PER_STATE = (2 * STATES.size + BODIES.size * LINK.size + LOOP.size) * 8
 
 
 @dataclass(frozen=True)
@@ -48,15 +42,6 @@ class Simulation:
     t: np.ndarray
     actuators: dict[str, np.ndarray]
     result: ForwardResult
-
-
-def _times(scenario: Scenario, t) -> np.ndarray | None:
-    if t is None:
-        return None
-    t = checks.real_array(t, "t", ndim=1, finite=True)
-    if t.size == 0:
-        raise InputError("t is empty; give at least one time", key="t")
-    return t
 
 
 def iter_chunks(
@@ -78,18 +63,14 @@ def iter_chunks(
     """
     if not isinstance(scenario, Scenario):
         raise InputError(f"scenario must be a Scenario, got {type(scenario).__name__}", key="scenario")
-    chunk_states = checks.integer(chunk_states, "chunk_states", lo=1)
-    t = _times(scenario, t)
-    n = scenario.n_states if t is None else t.size
-    for lo in range(0, n, chunk_states):
-        tc = scenario.times(lo, lo + chunk_states) if t is None else t[lo:lo + chunk_states]
-        actuators = actuator_states(scenario, tc)
+    source = StateSource(scenario, t=t)
+    for chunk in source.chunks(chunk_states):
         try:
-            result = forward(machine, actuators, solver=solver, threads=threads, backend=backend)
+            result = forward(machine, chunk.states, solver=solver, threads=threads, backend=backend)
         except RowError as exc:
-            i = lo + exc.index
-            raise exc.relocated(f"{scenario.source}: at t = {tc[exc.index]:.10g} s: ", i) from None
-        yield Simulation(machine, scenario, tc, actuators, result)
+            i = chunk.start + exc.index
+            raise exc.relocated(source.where(i), i) from None
+        yield Simulation(machine, scenario, chunk.t, chunk.states, result)
 
 
 def simulate(machine: Machine, scenario: Scenario, *, t: np.ndarray | None = None, solver: Solver = "closed-form",
@@ -102,8 +83,7 @@ def simulate(machine: Machine, scenario: Scenario, *, t: np.ndarray | None = Non
         raise InputError(f"scenario must be a Scenario, got {type(scenario).__name__}", key="scenario")
     if not isinstance(machine, Machine):
         raise InputError(f"machine must be a Machine, got {type(machine).__name__}", key="machine")
-    t = _times(scenario, t)
-    n = scenario.n_states if t is None else t.size
+    n = StateSource(scenario, t=t).n_states
     checks.allocation(n * (machine.n_picks * BYTES_PER_PICK_STATE + BYTES_PER_STATE),
                       f"a run of {n} states x {machine.n_picks} picks in memory",
                       "stream it with iter_chunks (as the command line does) or give a larger dt")

@@ -38,7 +38,7 @@ from ..errors import InputError, PlanError, SizeError
 from ..model.machine import Machine
 from ..motion.profiles import ConstantRate, MoveSequence
 from ..motion.scenario import Scenario
-from ..motion.simulation import actuator_states
+from ..motion.source import actuator_states
 from .fit import CUT_SAMPLES, Fit, achievable
 from .plan_options import PlanOptions
 from .section import Section

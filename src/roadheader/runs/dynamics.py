@@ -17,7 +17,6 @@ from pathlib import Path
 import numpy as np
 import pyarrow as pa
 
-from ..cutting.loads import StateSource, state_columns
 from ..cutting.rock import Rock
 from ..dynamics.inverse import OUTPUT_NAMES, dynamics_of, from_kinematics
 from ..errors import InputError, RowError
@@ -25,6 +24,7 @@ from ..io.tables import TableWriter, numeric_column, read_table
 from ..kinematics.forward import forward
 from ..model.machine import Machine, centre_machine
 from ..motion.scenario import Scenario
+from ..motion.source import StateSource, state_columns
 from .outputs import EveryKth, require_finite
 
 #: The figures draw at most this many states (every k-th); the table keeps every state.

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import pyarrow as pa
 
 from ..cutting.loads import LoadsChunk, LoadsRun, LoadsSummary, pick_angles
 from ..cutting.rock import Rock
@@ -144,7 +145,8 @@ def write_loads(directory: Path, machine: Machine, states: Scenario | Mapping[st
             lo += n
     elapsed = time.perf_counter() - start
     summary = run.summary
-    write_table(directory / "loads_summary.csv", "csv", {k: [v] for k, v in summary.row().items()})
+    write_table(directory / "loads_summary.csv", "csv",
+                {k: pa.nulls(1, pa.float64()) if v is None else [v] for k, v in summary.row().items()})
     write_table(directory / "pick_summary.csv", "csv", summary.pick_table())
     files = [pick_file, head_file, "loads_summary.csv", "pick_summary.csv"]
     if figures:
@@ -170,8 +172,8 @@ def loads_lines(report: LoadsReport) -> list[str]:
         f"({report.grid_bytes / 1e6:.1f} MB)",
         f"  removed {s.volume:.4f} m^3 with {s.energy / 1e6:.4f} MJ: specific energy {s.specific_energy:.3f} MJ/m^3",
         f"  torque T3_cut over {s.cutting_states} cutting states: mean {s.torque_mean:.1f} N m, peak "
-        f"{s.torque_peak:.1f} N m (t = {s.t_torque_peak:g} s), fluctuation {s.torque_fluctuation:.3f} (std/mean)",
-        f"  power P_cut: mean {s.power_mean:.2f} kW, peak {s.power_peak:.2f} kW (t = {s.t_power_peak:g} s)",
+        f"{s.torque_peak:.1f} N m ({s.time_of('t_torque_peak')}), fluctuation {s.torque_fluctuation:.3f} (std/mean)",
+        f"  power P_cut: mean {s.power_mean:.2f} kW, peak {s.power_peak:.2f} kW ({s.time_of('t_power_peak')})",
         f"  most loaded pick {s.most_loaded}: peak |F| {s.pick_F_peak[j]:.0f} N, mean Fc while cutting "
         f"{s.pick_Fc_mean[j]:.0f} N, peak depth {s.pick_depth_peak[j]:.2f} mm",
     ]

@@ -14,7 +14,8 @@ from ..io.tables import write_table
 from ..model.machine import Machine
 from ..planning.workspace import face_view, head_centre
 from ..model.picks import Picks
-from ..motion.simulation import actuator_states, decimated_times, simulate
+from ..motion.simulation import decimated_times, simulate
+from ..motion.source import actuator_states
 from .simulate import PLOT_MAX_STATES, RunReport, write_run
 
 
