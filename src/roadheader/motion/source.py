@@ -1,7 +1,8 @@
 """Where the states of a run come from: one time-ordered source of actuator states, read in chunks.
 
-Everything that consumes a run reads it from here: the kinematics (:func:`~roadheader.motion.simulation.iter_chunks`),
-the cutting loads (:class:`~roadheader.cutting.loads.LoadsRun`) and the dynamics job.  Two kinds:
+Everything that consumes a run reads it from here: the kinematics
+(:func:`~roadheader.motion.simulation.iter_chunks`), the cutting loads (:class:`~roadheader.cutting.loads.LoadsRun`)
+and the dynamics job.  Two kinds:
 
 - :class:`StateStream`, the interface: consecutive chunks of states (:class:`StateChunk`), in time order, and
   where a state is for an error message.  A live stream (guidance reading a machine's sensors) implements
