@@ -132,9 +132,10 @@ def _slope(a, b):
 
 
 @inline
-def _depth(tx, ty, tz, nx, ny_, nz_, radius, current, grid, before, tag, frame):
+def _depth(tx, ty, tz, nx, ny_, nz_, radius, current, grid, before, tag, frame, inv_h):
     """The depth of cut (mm) of a tip at (tx, ty, tz) with the envelope's outward normal n (inertial), against
-    the surface as it was before pass ``current`` (module docstring); 0 when the tip is not in rock.
+    the surface as it was before pass ``current`` (module docstring); 0 when the tip is not in rock.  ``inv_h``
+    is 1 / frame.h (divided once per chunk).
 
     f(s): how far the point s back along the normal is in rock (x beyond the surface as it was before this
     pass): f(0) > 0 when the tip is in rock, f(d) = 0 at the depth of cut.  The surface is only piecewise smooth
@@ -143,7 +144,6 @@ def _depth(tx, ty, tz, nx, ny_, nz_, radius, current, grid, before, tag, frame):
     regula falsi (Illinois).
     """
     ny, nz = grid.shape
-    inv_h = 1.0 / frame.h
     d = 0.0
     lo = flo = hi = fhi = s = 0.0
     bracketed = False
@@ -188,7 +188,7 @@ def _depth(tx, ty, tz, nx, ny_, nz_, radius, current, grid, before, tag, frame):
 
 
 @inline
-def _forces(i, now, cuts, picks, carry, grid, before, tag, frame, tip_x, depth, Fc, Fn, F):
+def _forces(i, now, cuts, picks, carry, grid, before, tag, frame, inv_h, tip_x, depth, Fc, Fn, F):
     """Pass 1 at state i: every pick's depth of cut and force, against the rock as it was before its pass, into
     ``depth``, ``Fc``, ``Fn``, ``F`` (row i) and the tips' x into ``tip_x``.  ``now`` the head link (:func:`_link`).
     Returns T3 (N mm), P (N mm/s), the picks in rock, and the forces' sum (N) and moment about O3 (N mm)."""
@@ -210,7 +210,7 @@ def _forces(i, now, cuts, picks, carry, grid, before, tag, frame, tip_x, depth, 
             nz_ = R[6] * pk.normal[0] + R[7] * pk.normal[1] + R[8] * pk.normal[2]
             c = carry[j]
             current = c.pass_id if c.cutting == 1 else 0   # 0: no pass yet, no cell is its own
-            d = _depth(tx, ty, tz, nx, ny_, nz_, pk.radius, current, grid, before, tag, frame)
+            d = _depth(tx, ty, tz, nx, ny_, nz_, pk.radius, current, grid, before, tag, frame, inv_h)
         fc = pk.coef * d * d
         fn = pk.normal_ratio * fc
         fx = fy = fz = speed = 0.0
@@ -238,14 +238,12 @@ def _forces(i, now, cuts, picks, carry, grid, before, tag, frame, tip_x, depth, 
 
 
 @inline
-def _raise(P0, P1, P2, current, grid, before, tag, frame):
+def _raise(P0, P1, P2, current, grid, before, tag, frame, inv_h, cell):
     """Raise every cell whose centre lies in the triangle P0 P1 P2 (inertial x, y, z, mm) to the triangle's x
     there, if that is deeper; a cell first raised by pass ``current`` keeps its value before.  Returns the
-    volume removed, mm^3."""
+    volume removed, mm^3 (``cell`` the area of a cell, mm^2)."""
     ny, nz = grid.shape
     z0, y0, h = frame.z0, frame.y0, frame.h
-    inv_h = 1.0 / h
-    cell = h * h
     mine = 0.0
     det = (P1[2] - P0[2]) * (P2[1] - P0[1]) - (P2[2] - P0[2]) * (P1[1] - P0[1])
     if det == 0.0:
@@ -280,12 +278,13 @@ def _raise(P0, P1, P2, current, grid, before, tag, frame):
 
 
 @inline
-def _removal(now, last, dt, picks, run, carry, grid, before, tag, frame, tip_x):
+def _removal(now, last, dt, picks, run, carry, grid, before, tag, frame, inv_h, tip_x):
     """Pass 2: every pick's footprint sweep from the state before (head link ``last``) to this one (``now``)
     removes rock, for the picks whose sweep can reach past the face; updates the picks' carried state.  Returns
     the volume removed, mm^3."""
     o, R, w, v = now
     Lo, LR, Lw, Lv = last
+    cell = frame.h * frame.h
     removed = 0.0
     eighth_dt = 0.125 * dt
     for j in range(picks.shape[0]):
@@ -317,7 +316,7 @@ def _removal(now, last, dt, picks, run, carry, grid, before, tag, frame, tip_x):
             # the triangles are unrolled at compile time
             for tri in numba.literal_unroll(((pa, pt, xt), (pa, xt, xa), (pt, pb, xb), (pt, xb, xt),
                                              (xa, xt, ct), (xa, ct, ca), (xt, xb, cb), (xt, cb, ct))):
-                mine += _raise(tri[0], tri[1], tri[2], current, grid, before, tag, frame)
+                mine += _raise(tri[0], tri[1], tri[2], current, grid, before, tag, frame, inv_h, cell)
         c.cutting = 1 if mine > 0.0 else 0
         c.volume += mine
         removed += mine
@@ -340,12 +339,13 @@ def cut(head, dt, picks, grid, before, tag, frame, run, carry, depth, Fc, Fn, F,
     """
     n = head.shape[0]
     r = run[0]
+    inv_h = 1.0 / frame.h
     tip_x = np.empty(picks.shape[0])
     for i in range(n):
         now = _link(head[i])
         torque, power, in_rock, force, moment = _forces(i, now, r.started == 1 and dt[i] > 0, picks, carry, grid,
-                                                        before, tag, frame, tip_x, depth, Fc, Fn, F)
-        removed = _removal(now, _link(r.head), dt[i], picks, r, carry, grid, before, tag, frame, tip_x)
+                                                        before, tag, frame, inv_h, tip_x, depth, Fc, Fn, F)
+        removed = _removal(now, _link(r.head), dt[i], picks, r, carry, grid, before, tag, frame, inv_h, tip_x)
         for k in range(head.shape[1]):
             r.head[k] = head[i, k]
         r.started = 1
