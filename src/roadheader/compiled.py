@@ -16,8 +16,10 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Iterator
+from dataclasses import dataclass
 
 import numba
 
@@ -39,6 +41,7 @@ def jit(**options):
     return wrap
 
 
+@dataclass(frozen=True, init=False)
 class Layout:
     """The fields of a packed array, in order: ``Layout(("origin", 3), ("rotation", 9), ...)``.
 
@@ -48,17 +51,15 @@ class Layout:
     added to the table without its name fails at import.
     """
 
+    fields: tuple[tuple[str, int], ...]
+    size: int
+
     def __init__(self, *fields: tuple[str, int]):
         names = [name for name, _ in fields]
         if len(set(names)) != len(names) or any(size < 1 for _, size in fields):
             raise ValueError(f"a layout's names are unique and its sizes positive: {fields}")
-        self.fields = tuple(fields)
-        self._offset = {}
-        at = 0
-        for name, size in fields:
-            self._offset[name] = at
-            at += size
-        self.size = at
+        object.__setattr__(self, "fields", tuple(fields))
+        object.__setattr__(self, "size", sum(size for _, size in fields))
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -67,23 +68,21 @@ class Layout:
     @property
     def offsets(self) -> tuple[int, ...]:
         """Every field's first slot, in table order."""
-        return tuple(self._offset[name] for name in self.names)
+        return tuple(itertools.accumulate((size for _, size in self.fields[:-1]), initial=0))
 
     def offset(self, name: str) -> int:
-        return self._offset[name]
+        return self.offsets[self.names.index(name)]
 
     def slice(self, name: str) -> slice:
         """The slots of field ``name``."""
-        return slice(self._offset[name], self._offset[name] + dict(self.fields)[name])
+        k = self.names.index(name)
+        return slice(self.offsets[k], self.offsets[k] + self.fields[k][1])
 
     def __iter__(self) -> Iterator[tuple[str, int]]:
         return iter(self.fields)
 
     def __len__(self) -> int:
         return len(self.fields)
-
-    def __repr__(self) -> str:
-        return f"Layout{self.fields}"
 
 
 inline = numba.njit(inline="always", **OPTIONS)
