@@ -9,9 +9,10 @@ Position, in closed form (no iteration).  With ``w = R1^T p`` the point in the
 turntable frame, and ``L = l_J + l_S``:
 
 1. slew: the boom's plane must contain the point, ``w_z = c_z``, i.e.
-   ``rho sin(theta1 + delta) = c_z`` with ``rho = hypot(p_x, p_z)``,
-   ``delta = atan2(p_z, p_x)``.  Two roots; the one with the head ahead of
-   the slew axis (``w_x > 0``), ``theta1 = asin(c_z / rho) - delta``, is taken;
+   ``r_xz sin(theta1 + delta) = c_z`` with ``r_xz = hypot(p_x, p_z)`` (the
+   target's distance from the slew axis), ``delta = atan2(p_z, p_x)``.  Two roots;
+   the one with the head ahead of the slew axis (``w_x > 0``),
+   ``theta1 = asin(c_z / r_xz) - delta``, is taken;
    the other points the boom backwards.
 2. sleeve: in the boom plane ``a = (w_x - l_Z, w_y) = R2 (L + c_x, c_y)``, so
    ``(L + c_x)^2 + c_y^2 = |a|^2``; the root ``L = -c_x + sqrt(|a|^2 - c_y^2)``
@@ -24,7 +25,7 @@ turntable frame, and ``L = l_J + l_S``:
 Rates, through the actuator Jacobian ``J = [dp/dH, dp/dl_Y, dp/dl_S]``: its
 joint-space columns ``Jj = dp / d(theta1, theta2, l_S)`` are the point's
 velocity from the chain (:func:`~roadheader.kinematics.chain.head_points`) at
-unit joint rates, scaled by ``d theta1 / dH = 1 / rho_pinion`` and
+unit joint rates, scaled by ``d theta1 / dH = 1 / rho`` (rho the slew pinion radius) and
 ``d theta2 / d l_Y = l_Y / b1``: ``(H_dot, l_Y_dot, l_S_dot) = J^-1 v``.
 Accelerations: ``q_ddot = Jj^-1 (a - Jj_dot q_dot)`` in joint space, the
 velocity-product terms being the chain's acceleration at zero joint
@@ -44,10 +45,10 @@ import numpy as np
 from .. import checks
 from ..errors import InputError, RowError, SingularPoseError, flag_rows, settle
 from ..model.machine import Machine
-from ..model.rotations import Rz, Sz, apply, wrap_angle
+from ..model.rotations import Rz, apply, wrap_angle
 from .chain import head_points
 from .forward import ERRORS
-from .loop import theta2_closed_form
+from .loop import cylinder_length, loop_derivatives, theta2_closed_form
 
 #: The IK's theta2 must match the machine's branch root to this (rad), else the other assembly mode is needed.
 BRANCH_TOLERANCE = 1e-9
@@ -121,12 +122,12 @@ def _joints(machine: Machine, p: np.ndarray, c: np.ndarray):
     """theta1, theta2, l_S (closed form, steps 1-3) and a mask of targets the geometry cannot reach."""
     g = machine.geometry
     px, py, pz = p[:, 0], p[:, 1], p[:, 2]
-    rho = np.hypot(px, pz)
+    r_xz = np.hypot(px, pz)                       # the target's distance from the slew axis
     with np.errstate(invalid="ignore", divide="ignore"):
-        slew_ok = rho >= abs(c[2])
-        beta = np.arcsin(np.clip(c[2] / rho, -1, 1))
+        slew_ok = r_xz >= abs(c[2])
+        beta = np.arcsin(np.clip(c[2] / r_xz, -1, 1))
         theta1 = wrap_angle(beta - np.arctan2(pz, px))
-        w_x = np.sqrt(np.maximum(rho**2 - c[2] ** 2, 0.0))
+        w_x = np.sqrt(np.maximum(r_xz**2 - c[2] ** 2, 0.0))
         a_x, a_y = w_x - g.l_Z, py
         a2 = a_x**2 + a_y**2
         sleeve_ok = a2 >= c[1] ** 2
@@ -175,7 +176,7 @@ def inverse(machine: Machine, targets, velocities=None, accelerations=None, *, p
     a = _targets(accelerations, "accelerations", n, MAX_LINEAR_ACCEL)
     c = point.offset(machine)
     theta1, theta2, l_S, geometric = _joints(machine, p, c)
-    l_Y = np.linalg.norm(g.loop.d + apply(Rz(theta2), g.r3), axis=-1)
+    l_Y = cylinder_length(g, theta2)
     issues: list = []
     finite = np.isfinite(p).all(axis=1)
     flag_rows(~finite, lambda i: UnreachableTargetError(
@@ -235,7 +236,7 @@ def _jacobian(machine: Machine, point: Point, theta1, theta2, l_S, l_Y):
     zero, one = np.zeros(n), np.ones(n)
     Jj = np.stack([_point_motion(machine, point, theta1, theta2, l_S, *w)[0]
                    for w in ((one, zero, zero), (zero, one, zero), (zero, zero, one))], axis=-1)
-    b1 = apply(Rz(theta2), Sz @ g.r3) @ g.loop.d
+    b1 = loop_derivatives(g, theta2)[2]
     with np.errstate(divide="ignore", invalid="ignore"):
         scale = np.stack([one / g.pinion_radius, l_Y / b1, one], axis=-1)  # joint rate per unit actuator rate
     Ja = Jj * scale[:, None, :]
@@ -260,8 +261,7 @@ def _rates(machine: Machine, point: Point, theta1, theta2, l_S, l_Y, Jj, good, v
     qdd[good] = np.linalg.solve(Jj[good], (a - quad)[good][..., None])[..., 0]
     omega1, omega2, l_S_dot = qd.T
     alpha1, alpha2, l_S_ddot = qdd.T
-    b1 = apply(Rz(theta2), Sz @ g.r3) @ g.loop.d
-    b2 = apply(Rz(theta2), Sz @ Sz @ g.r3) @ g.loop.d
+    _, _, b1, b2 = loop_derivatives(g, theta2)
     l_Y_dot = b1 * omega2 / l_Y
     l_Y_ddot = (alpha2 * b1 + b2 * omega2**2 - l_Y_dot**2) / l_Y
     rho = g.pinion_radius
@@ -285,7 +285,7 @@ def _clamped_point(machine: Machine, point: Point, theta1: float, theta2: float,
     if lim.l_S is not None:
         l_S = np.clip(l_S, *lim.l_S)
     if lim.l_Y is not None:
-        l_Y = np.linalg.norm(g.loop.d + apply(Rz(theta2), g.r3))
+        l_Y = float(cylinder_length(g, theta2))
         theta2 = float(theta2_closed_form(g, [np.clip(l_Y, *lim.l_Y)])[0])
     return head_points(g, point.r1, theta1=np.array([theta1]), theta2=np.array([theta2]),
                        theta3=np.array([point.theta3]), l_S=np.array([l_S]))[0][0, 0]
@@ -314,9 +314,9 @@ def face_inverse(machine: Machine, u, v, l_S, heading: float = 0.0, point: Point
         R, psi = np.hypot(L + c[0], c[1]), np.arctan2(c[1], L + c[0])
         theta2 = np.arcsin(v / R) - psi
         w_x = g.l_Z + (L + c[0]) * np.cos(theta2) - c[1] * np.sin(theta2)
-        rho, gamma = np.hypot(w_x, c[2]), np.arctan2(w_x, c[2])
-        theta1 = wrap_angle(np.arccos(u / rho) - gamma - heading)
+        r_xz, gamma = np.hypot(w_x, c[2]), np.arctan2(w_x, c[2])     # the point's distance from the slew axis
+        theta1 = wrap_angle(np.arccos(u / r_xz) - gamma - heading)
     theta2 = wrap_angle(theta2)
-    l_Y = np.linalg.norm(g.loop.d + apply(Rz(theta2), g.r3), axis=-1)
+    l_Y = cylinder_length(g, theta2)
     off = ~_on_branch(g, l_Y, theta2)
     return (np.where(off, np.nan, theta1), np.where(off, np.nan, theta2), np.where(off, np.nan, l_Y))

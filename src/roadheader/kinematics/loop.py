@@ -164,13 +164,36 @@ def theta2_newton(
     return np.where(bad | active, np.nan, theta2)
 
 
+def cylinder_vector(geom: Geometry, theta2) -> np.ndarray:
+    """``d + R2 r3``: the lift cylinder O4 -> O5 (mm, turntable frame, ``(n_states, 3)``) at boom angles
+    ``theta2`` ``(n_states,)`` rad (eq. 22-24, 26)."""
+    return geom.loop.d + apply(Rz(theta2), geom.r3)
+
+
+def cylinder_length(geom: Geometry, theta2) -> np.ndarray:
+    """``l_Y = |d + R2 r3|`` (mm, ``(n_states,)``): the lift-cylinder length that puts the boom at ``theta2``
+    (rad), the loop closure of eq. 22 read the other way."""
+    return np.linalg.norm(cylinder_vector(geom, theta2), axis=-1)
+
+
 def cylinder_angle(geom: Geometry, theta2) -> np.ndarray:
     """theta4 (rad, in (-pi, pi]): the cylinder's direction from eq. 26, ``l_Y R4 e1 = d + R2 r3``.
 
     ``theta2``: ``(n_states,)`` rad; no iteration is needed (eq. 47).
     """
-    cyl = geom.loop.d + apply(Rz(theta2), geom.r3)
+    cyl = cylinder_vector(geom, theta2)
     return wrap_angle(np.arctan2(cyl[..., 1], cyl[..., 0]))
+
+
+def loop_derivatives(geom: Geometry, theta2) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The loop's derivative terms at boom angles ``theta2`` ``(n_states,)`` rad:
+    ``R2 Sz r3`` and ``R2 Sz^2 r3`` (mm, turntable frame, ``(n_states, 3)``; the first and second derivatives
+    of ``R2 r3`` by theta2), and ``b1 = d^T R2 Sz r3``, ``b2 = d^T R2 Sz^2 r3`` (mm^2, ``(n_states,)``; eq. 38).
+    """
+    R2 = Rz(theta2)
+    R2_Sz_r3 = apply(R2, Sz @ geom.r3)
+    R2_Sz2_r3 = apply(R2, Sz @ Sz @ geom.r3)
+    return R2_Sz_r3, R2_Sz2_r3, R2_Sz_r3 @ geom.loop.d, R2_Sz2_r3 @ geom.loop.d
 
 
 #: Samples of the reachable l_Y interval when searching theta4's extremes (then refined by bounded search).
@@ -247,11 +270,7 @@ def solve_loop(
     solve = theta2_closed_form if solver == "closed-form" else theta2_newton
     theta2 = solve(geom, l_Y, issues=issues)
     c = geom.loop
-    R2 = Rz(theta2)
-    R2_Sz_r3 = apply(R2, Sz @ geom.r3)
-    R2_Sz2_r3 = apply(R2, Sz @ Sz @ geom.r3)
-    b1 = R2_Sz_r3 @ c.d
-    b2 = R2_Sz2_r3 @ c.d
+    R2_Sz_r3, R2_Sz2_r3, b1, b2 = loop_derivatives(geom, theta2)
     ratio = singular_ratio(geom, l_Y)
     singular = ratio <= SINGULAR_TOLERANCE
     flag_rows(singular, lambda i: singular_error(c, l_Y, i, ratio[i]), issues)

@@ -1,12 +1,12 @@
 """Where the head fits a design section: the clearance of its outline from the design line, the region of O3
 where it is >= 0, and the area the head can cut without over-cut.
 
-Face view (mm, :mod:`~roadheader.planning.workspace`).  A tip circle of radius ``rho`` at axial position ``z``
-is, about O3, ``Ry(theta1) (rho cos phi, rho sin phi, z)`` (see :func:`~roadheader.planning.workspace.tip_points`);
+Face view (mm, :mod:`~roadheader.planning.workspace`).  A tip circle of radius ``r_tip`` at axial position ``z``
+is, about O3, ``Ry(theta1) (r_tip cos phi, r_tip sin phi, z)`` (see :func:`~roadheader.planning.workspace.tip_points`);
 in the face view, with ``alpha = theta1 + heading``, it is the ellipse centred ``(z cos alpha, 0)`` from O3
-with semi-axes ``rho |sin alpha|`` (lateral) and ``rho`` (up).  Its support in a unit direction ``n``:
+with semi-axes ``r_tip |sin alpha|`` (lateral) and ``r_tip`` (up).  Its support in a unit direction ``n``:
 
-    h(n) = n_u z cos alpha + rho sqrt(n_u^2 sin^2 alpha + n_v^2),
+    h(n) = n_u z cos alpha + r_tip sqrt(n_u^2 sin^2 alpha + n_v^2),
 
 and the head outline's support is the largest over the circles.  The design outline's convex hull is
 ``{x : n_k . x <= c_k}`` over its edges k, so the head is inside it when, for every edge,
@@ -90,13 +90,13 @@ class Fit:
     def clearance(self, u, v) -> np.ndarray:
         """The head's clearance (mm, see the module docstring) with O3 at face position (u, v), arrays of one
         shape; >= 0 where the head fits inside the line (+ tolerance) with every stroke within its limits."""
-        normal, offset, pockets, slew, lift, rho, z = self._edges
+        normal, offset, pockets, slew, lift, r_tip, z = self._edges
         u, v = np.broadcast_arrays(np.asarray(u, dtype=float), np.asarray(v, dtype=float))
         H, l_Y = self.strokes(u, v)
         alpha = H / self.machine.geometry.pinion_radius + self.heading
         nu, nv = normal[:, 0], normal[:, 1]
         ca, sa = np.cos(alpha)[..., None, None], np.sin(alpha)[..., None, None]
-        support = (nu[:, None] * z * ca + rho * np.sqrt((nu[:, None] * sa) ** 2 + nv[:, None] ** 2)).max(axis=-1)
+        support = (nu[:, None] * z * ca + r_tip * np.sqrt((nu[:, None] * sa) ** 2 + nv[:, None] ** 2)).max(axis=-1)
         fit = (offset + self.tolerance - nu * u[..., None] - nv * v[..., None] - support).min(axis=-1)
         stroke = np.minimum.reduce([H - slew[0], slew[1] - H, l_Y - lift[0], lift[1] - l_Y])
         out = np.where(np.isfinite(stroke), np.minimum(fit, stroke), UNREACHABLE)

@@ -41,9 +41,8 @@ THETA3_SAMPLES = 48
 
 def require_limits(machine: Machine, what: str) -> tuple[tuple[float, float], tuple[float, float], tuple[float, float]]:
     """(H, l_Y, l_S) stroke intervals from ``[limits]``; :class:`InputError` naming what is missing."""
-    lim, rho = machine.limits, machine.geometry.pinion_radius
-    slew = lim.H if lim.H is not None else (
-        (lim.theta1[0] * rho, lim.theta1[1] * rho) if lim.theta1 is not None else None)
+    lim = machine.limits
+    slew = lim.slew_rack(machine.geometry.pinion_radius)
     missing = [k for k, v in (("H (or theta1)", slew), ("l_Y", lim.l_Y), ("l_S", lim.l_S)) if v is None]
     if missing:
         raise InputError(f"{machine.source}: {what} needs the actuator strokes: add [limits] with "
@@ -87,10 +86,10 @@ def _tip_circles(machine: Machine) -> Machine:
 
 
 def outline_circles(machine: Machine) -> np.ndarray:
-    """The tip circles that can make the head outline: ``(n, 2)`` (rho, z) mm, per head the vertices of the
-    upper convex hull of its circles' (z, rho) points.
+    """The tip circles that can make the head outline: ``(n, 2)`` (r_tip, z) mm (radius and axial position),
+    per head the vertices of the upper convex hull of its circles' (z, r_tip) points.
 
-    A circle's support in any view direction is linear in (z, rho) with a coefficient of rho >= 0
+    A circle's support in any view direction is linear in (z, r_tip) with a coefficient of r_tip >= 0
     (:mod:`~roadheader.planning.fit`), so its largest value over the circles is at one of these.
     """
     return cached(machine, "outline_circles", _outline_circles)
@@ -107,7 +106,7 @@ def _outline_circles(machine: Machine) -> np.ndarray:
                                       - (hull[-1][1] - hull[-2][1]) * (p[0] - hull[-2][0])) >= 0:
                 hull.pop()
             hull.append(p)
-        keep += [(rho, z) for z, rho in hull]
+        keep += [(r_tip, z) for z, r_tip in hull]
     return np.array(keep)
 
 
@@ -116,15 +115,15 @@ def tip_points(machine: Machine, H, l_Y, l_S, samples: int = THETA3_SAMPLES) -> 
     n_circles, 3)`` mm, inertial frame.
 
     A tip at ``r1`` sweeps, over a turn of theta3, the circle ``R1 R2 R3 r1`` about O3 (MODEL.md "Pose"); R2 R3 =
-    Rz(theta2 + theta3) only turns it in its own plane, so the circle is ``O3 + Ry(theta1) (rho cos phi,
-    rho sin phi, z)`` whatever the lift and sleeve.  The points lie on circles enlarged by 1 / cos(pi / samples),
+    Rz(theta2 + theta3) only turns it in its own plane, so the circle of radius r_tip is ``O3 + Ry(theta1)
+    (r_tip cos phi, r_tip sin phi, z)`` whatever the lift and sleeve.  The points lie on circles enlarged by 1 / cos(pi / samples),
     so their polygon circumscribes the true circle.
     """
     circles = outline_circles(machine)
     H, l_Y, l_S = (np.asarray(a, dtype=float).ravel() for a in (H, l_Y, l_S))
     phi = np.linspace(0, 2 * np.pi, samples, endpoint=False)[:, None]
-    rho = circles[:, 0] / np.cos(np.pi / samples)
-    local = np.stack(np.broadcast_arrays(rho * np.cos(phi), rho * np.sin(phi), circles[:, 1]), axis=-1)
+    r_tip = circles[:, 0] / np.cos(np.pi / samples)
+    local = np.stack(np.broadcast_arrays(r_tip * np.cos(phi), r_tip * np.sin(phi), circles[:, 1]), axis=-1)
     turn = Ry(H / machine.geometry.pinion_radius)                       # (n_poses, 3, 3)
     return head_centre(machine, H, l_Y, l_S)[:, None, None, :] + np.einsum("nij,skj->nski", turn, local)
 
