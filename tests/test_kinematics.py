@@ -143,3 +143,11 @@ def test_simulation_error_names_the_time():
     with pytest.raises(rh.LimitError) as info:
         rh.simulate(tight, s)
     assert "at t = " in str(info.value) and info.value.index > 0
+
+
+def test_kinematics_imports_flow_one_way():
+    """forward.py builds on model.py (Model, Data) and model.py never reaches back, not even lazily."""
+    grimp = pytest.importorskip("grimp")
+    g = grimp.build_graph("roadheader")
+    assert g.find_shortest_chain(importer="roadheader.kinematics.model", imported="roadheader.kinematics.forward") is None
+    assert g.find_shortest_chain(importer="roadheader.kinematics.forward", imported="roadheader.kinematics.model")

@@ -31,7 +31,7 @@ from typing import Literal
 import numpy as np
 
 from .. import checks
-from ..errors import InputError, LimitError, NonFiniteError, OutOfBoundsError, flag_rows, settle
+from ..errors import InputError, LimitError, NonFiniteError, OutOfBoundsError, RoadheaderError, flag_rows, settle
 from ..model.machine import Machine
 from ..model.rotations import wrap_angle
 from . import kernel
@@ -39,7 +39,7 @@ from .chain import HEAD, LinkMotion, link_motion
 from .loop import (
     SOLVERS, LoopState, Solver, singular_error, singular_ratio, solve_loop, theta2_newton, unreachable_error,
 )
-from .model import model_of, unpack_links
+from .model import Data, Model, model_of, unpack_links
 from .reference import PickMotion, pick_motion
 
 SLEW_ANGLE = ("theta1", "omega1", "alpha1")
@@ -333,3 +333,32 @@ def _compiled(machine: Machine, s: States, solver: Solver, threads: int, out: Pi
             flag_rows(flags & kernel.UNREACHABLE, lambda i: unreachable_error(c, l_Y, i), issues)
         flag_rows(flags & kernel.SINGULAR, lambda i: singular_error(c, l_Y, i, singular_ratio(g, l_Y[i])), issues)
     return LoopState(*loop), out, unpack_links(links)
+
+
+def forward_kinematics(model: Model, data: Data, threads: int = 1) -> Data:
+    """Loop, links and picks of the states in ``data.states`` into ``data``'s buffers: the 1 kHz path
+    (:mod:`~roadheader.kinematics.model`).
+
+    Nothing is checked in Python on the way in: the kernel itself flags a state that is non-finite, beyond the
+    physical bounds, outside ``[limits]``, unreachable or singular, and only then is the state diagnosed (by
+    :func:`forward`) and the typed error raised.
+
+    Raises the typed row error of the first bad state (see :func:`~roadheader.kinematics.forward.forward`).
+    """
+    if type(data) is not Data or data.model is not model:
+        raise InputError("forward_kinematics needs a Data made by model.create_data()", key="data")
+    if threads == 1:  # the kernel's serial driver on the buffers' flat views, with no checks in between
+        flagged = kernel.forward_serial(model.geo, data.states, model.r1_flat, data.states[0], False, data.links,
+                                        *data.flat_picks, data.loop, data.flags)
+    else:
+        flagged = kernel.run(model.geo, data.states, model.r1, None, threads, data.links, data.position, data.velocity,
+                             data.acceleration, data.loop, data.flags)
+    if flagged:
+        _diagnose(model, data)
+    return data
+
+
+def _diagnose(model: Model, data: Data) -> None:
+    """Raise the error of the first flagged state (the slow, precise path)."""
+    forward(model.machine, dict(zip(STATE_ORDER, data.states)), backend="numpy")
+    raise RoadheaderError("a state was flagged by the kernel but passes every check; please report this")

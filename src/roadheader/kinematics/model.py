@@ -6,16 +6,15 @@
     data.states[:, 0] = q                     # each cycle: 12 values in STATE_ORDER (rad, mm, s)
     rh.forward_kinematics(model, data)        # fills data.position, .velocity, .acceleration, .loop, .links
 
-:func:`forward_kinematics` checks nothing in Python on the way in: the kernel itself flags a state that is
-non-finite, beyond the physical bounds, outside ``[limits]``, unreachable or singular, and only then is the
-state diagnosed (by :func:`~roadheader.kinematics.forward.forward`) and the typed error raised.
+:func:`~roadheader.kinematics.forward.forward_kinematics` (in :mod:`~roadheader.kinematics.forward`, which
+imports this module, never the other way) runs the kernel on these buffers.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ..errors import InputError, RoadheaderError
+from ..errors import InputError
 from ..model.machine import Machine
 from ..model.values import cached, frozen
 from . import kernel
@@ -72,7 +71,7 @@ class Data:
     """Buffers for n states of one :class:`Model` (float64, C-contiguous, reused call after call).
 
     ``states`` ``(12, n)`` in :data:`~roadheader.kinematics.forward.STATE_ORDER` (write the inputs here);
-    after :func:`forward_kinematics`: ``position``, ``velocity``, ``acceleration`` ``(n, n_picks, 3)``
+    after :func:`~roadheader.kinematics.forward.forward_kinematics`: ``position``, ``velocity``, ``acceleration`` ``(n, n_picks, 3)``
     (inertial, mm, mm/s, mm/s^2), ``links`` ``(n, 6, 24)`` (packed, see :mod:`~roadheader.kinematics.kernel`;
     :attr:`link_motion` views it), ``loop`` ``(9, n)`` and ``flags`` ``(n,)``.
     """
@@ -110,29 +109,3 @@ def unpack_links(links: np.ndarray) -> LinkMotion:
     return LinkMotion(links[..., kernel.ORIGIN], links[..., kernel.ROTATION].reshape(n, 6, 3, 3),
                       links[..., kernel.OMEGA], links[..., kernel.ALPHA], links[..., kernel.VELOCITY],
                       links[..., kernel.ACCELERATION], packed=links)
-
-
-def forward_kinematics(model: Model, data: Data, threads: int = 1) -> Data:
-    """Loop, links and picks of the states in ``data.states`` into ``data``'s buffers (module docstring).
-
-    Raises the typed row error of the first bad state (see :func:`~roadheader.kinematics.forward.forward`).
-    """
-    if type(data) is not Data or data.model is not model:
-        raise InputError("forward_kinematics needs a Data made by model.create_data()", key="data")
-    if threads == 1:  # the kernel's serial driver on the buffers' flat views, with no checks in between
-        flagged = kernel.forward_serial(model.geo, data.states, model.r1_flat, data.states[0], False, data.links,
-                                        *data.flat_picks, data.loop, data.flags)
-    else:
-        flagged = kernel.run(model.geo, data.states, model.r1, None, threads, data.links, data.position, data.velocity,
-                             data.acceleration, data.loop, data.flags)
-    if flagged:
-        _diagnose(model, data)
-    return data
-
-
-def _diagnose(model: Model, data: Data) -> None:
-    """Raise the error of the first flagged state (the slow, precise path)."""
-    from .forward import STATE_ORDER, forward
-
-    forward(model.machine, dict(zip(STATE_ORDER, data.states)), backend="numpy")
-    raise RoadheaderError("a state was flagged by the kernel but passes every check; please report this")
