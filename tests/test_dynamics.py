@@ -12,7 +12,8 @@ import roadheader as rh
 from roadheader.dynamics import inverse_dynamics
 from roadheader.dynamics.pinocchio import rnea_actuator_forces
 from roadheader.dynamics.reference import pick_wrench
-from roadheader.model import Dynamics, RigidBody
+from roadheader.errors import InputError
+from roadheader.model import Actuators, Dynamics, LiftCylinders, RigidBody
 from strategies import machines, mass_properties, states
 
 MM = 1e-3
@@ -129,8 +130,8 @@ def test_energy_balance_on_random_machines(machine, dynamics):
 def test_static_point_mass_boom():
     """A point-mass boom held still: F_Y balances its weight's moment about O2, by hand."""
     m, com = 3000.0, np.array([1800.0, 250.0, 0.0])                     # kg, mm in the boom frame
-    machine = rh.load_machine("transverse-72").replace(dynamics=Dynamics.of(
-        {"boom": RigidBody(m, com)}, lift_cylinders=2, cylinder_bore=200.0))
+    machine = rh.load_machine("transverse-72").replace(dynamics=Dynamics.of({"boom": RigidBody(m, com)}),
+                                                       actuators=Actuators(LiftCylinders(2, bore=200.0)))
     g = machine.geometry
     state = {"H": 0.0, "l_Y": 1900.0, "l_S": 1500.0}
     theta2 = rh.forward(machine, state)["theta2"][0]
@@ -191,13 +192,31 @@ def test_outputs_are_what_the_table_says():
     np.testing.assert_allclose(d["P_3"], d["T3"] * s["omega3"] * 1e-3)
     np.testing.assert_allclose(d["P_H"], d["tau1"] * s["omega1"] * 1e-3)
     # a cylinder that pulls (gravity turned up) is rated on its rod side, negative
-    up = machine.replace(dynamics=Dynamics.of({"boom": RigidBody(3000.0, [1800.0, 0.0, 0.0])}, gravity=[0, 9.81, 0],
-                                              lift_cylinders=2, cylinder_bore=200.0, cylinder_rod=140.0))
+    up = machine.replace(dynamics=Dynamics.of({"boom": RigidBody(3000.0, [1800.0, 0.0, 0.0])}, gravity=[0, 9.81, 0]),
+                         actuators=Actuators(LiftCylinders(2, bore=200.0, rod=140.0)))
     e = inverse_dynamics(up, {"H": 0.0, "l_Y": 1900.0, "l_S": 1500.0})
     assert e["F_Y"][0] < 0
     assert e["p_Y"][0] == pytest.approx(e["F_Y"][0] / (2 * np.pi * (200.0**2 - 140.0**2) / 4), rel=1e-12)
-    bare = up.replace(dynamics=Dynamics.of({"boom": RigidBody(3000.0, [1800.0, 0.0, 0.0])}))
-    assert np.isnan(inverse_dynamics(bare, {"H": 0.0, "l_Y": 1900.0, "l_S": 1500.0})["p_Y"]).all()
+    bare = up.replace(actuators=Actuators())
+    d = inverse_dynamics(bare, {"H": 0.0, "l_Y": 1900.0, "l_S": 1500.0})
+    assert d.pressure() is None and "cylinder_bore" in d.unavailable["p_Y"]       # missing, with its reason
+    assert np.isnan(d["p_Y"]).all() and np.isfinite(d["F_Y"]).all()             # the table's column is empty
+    assert not e.unavailable
+
+
+def test_pressure_is_the_lift_cylinders_own():
+    """p = F / area per cylinder, cap side pushing, annulus pulling; no bore: no pressure, and a reason."""
+    lift = LiftCylinders(2, bore=200.0, rod=140.0)
+    cap, annulus = 2 * np.pi * 200.0**2 / 4, 2 * np.pi * (200.0**2 - 140.0**2) / 4
+    np.testing.assert_allclose(lift.pressure([1e5, -1e5, 0.0]), [1e5 / cap, -1e5 / annulus, 0.0], rtol=1e-15)
+    assert np.isnan(LiftCylinders(1, bore=100.0).pressure(-1.0))
+    with pytest.raises(InputError, match="cylinder_bore"):
+        LiftCylinders(3).pressure(1.0)
+    for kw, key in (({"bore": 5e-324}, "cylinder_bore"), ({"bore": 100.0, "rod": 120.0}, "cylinder_rod"),
+                    ({"rod": 50.0}, "cylinder_rod"), ({"count": 0}, "lift_cylinders"), ({"bore": np.inf}, "cylinder_bore")):
+        with pytest.raises(InputError) as err:
+            LiftCylinders(**kw)
+        assert err.value.key == key
 
 
 def test_bad_pick_forces_and_machines_are_named():

@@ -61,7 +61,25 @@ BAD = [
     (VALID.replace("r3 = [20.0, -510.0, 0.0]", "r3 = [0.0, 0.0, 0.0]"), "lie on the boom pivot axis"),
     (VALID.replace("pinion_radius = 1500.0", "pinion_radius = 1500.0\ntheta2_guess = 1.7710883661826826"),
      "assembly modes"),
+    (VALID + "[dynamics]\ncylinder_bore = 5e-324\n", "dynamics.cylinder_bore: cylinder_bore = 4.940656458e-324 is outside [0.001"),
+    (VALID + "[dynamics]\ncylinder_bore = 100.0\ncylinder_rod = 120.0\n", "dynamics.cylinder_rod: cylinder_rod = 120 mm"),
+    (VALID + "[dynamics]\nlift_cylinders = 0\n", "dynamics.lift_cylinders:"),
+    (VALID + "[dynamics]\ngravity = [0.0, -1e300, 0.0]\n", "dynamics.gravity: gravity = [0, -1e+300, 0] m/s^2"),
 ]
+
+
+def test_dynamics_keys_make_the_actuators(tmp_path):
+    """[dynamics] lift_cylinders, cylinder_bore, cylinder_rod are the lift cylinders (model/actuators.py), with or
+    without mass properties; a machine without them has one cylinder and no bore."""
+    m = rh.load_machine(write(tmp_path, VALID + "[dynamics]\nlift_cylinders = 2\ncylinder_bore = 200.0\n"
+                                                "cylinder_rod = 140.0\n"))
+    assert (m.actuators.lift.count, m.actuators.lift.bore, m.actuators.lift.rod) == (2, 200.0, 140.0)
+    assert m.dynamics is not None and not hasattr(m.dynamics, "cylinder_bore")
+    plain = rh.load_machine(write(tmp_path, VALID))
+    assert plain.dynamics is None and plain.actuators == rh.Machine("x", plain.geometry, plain.picks).actuators
+    assert plain.actuators.lift.pressure_unavailable
+    t72 = rh.load_machine("transverse-72").actuators.lift
+    assert (t72.count, t72.bore) == (2, 200.0)
 
 
 @pytest.mark.parametrize("text, message", BAD, ids=[m for _, m in BAD])

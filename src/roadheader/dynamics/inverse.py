@@ -11,8 +11,10 @@ name           unit   meaning
 ``F_H``        N      slew rack force, ``tau1 / rho`` (conjugate to H = rho theta1)
 ``F_Y``        N      all lift cylinders together along O4 -> O5; positive pushes the hinges apart
 ``p_Y``        MPa    per cylinder: cap side ``F_Y / (n pi bore^2 / 4)`` when ``F_Y >= 0``, rod side
-                      ``F_Y / (n pi (bore^2 - rod^2) / 4)`` (negative) when ``F_Y < 0``; NaN without a bore
-                      (or, pulling, without a rod)
+                      ``F_Y / (n pi (bore^2 - rod^2) / 4)`` (negative) when ``F_Y < 0``
+                      (:meth:`~roadheader.model.actuators.LiftCylinders.pressure`); without a bore it is
+                      unavailable (:attr:`InverseDynamics.unavailable` says why; its column is NaN), and
+                      NaN where it pulls and no rod is given
 ``F_S``        N      on the sleeve along the boom's x (conjugate to l_S)
 ``T3``         N m    head drive about the head axis (conjugate to theta3)
 ``P_H`` ...    kW     ``P_H = F_H H_dot``, ``P_Y = F_Y l_Y_dot``, ``P_S = F_S l_S_dot``, ``P_3 = T3 omega3``
@@ -21,7 +23,15 @@ name           unit   meaning
 
 These are the generalized forces conjugate to the actuators (H or theta1, l_Y, l_S, theta3): the loop moves
 the boom and both cylinder parts with l_Y.  Pick forces (N, inertial frame) are the rock's forces on the tips,
-``(n_states, n_picks, 3)``, from :func:`~roadheader.cutting.loads.cutting_loads` or a file.
+``(n_states, n_picks, 3)``, from :func:`~roadheader.cutting.loads.cutting_loads` or a file; each component at
+most :data:`~roadheader.model.bounds.MAX_FORCE` in magnitude, so that no sum overflows; every result is checked
+finite before it is returned.
+
+This is the *inverse* dynamics (motion given, forces out).  Forward dynamics (forces given, accelerations
+out) will live beside it in ``dynamics/forward.py``, on the same mass properties
+(:class:`~roadheader.model.bodies.Dynamics`) and actuators (:class:`~roadheader.model.actuators.Actuators`),
+and an integrator that steps it in time in ``dynamics/`` too: it needs the dynamics, which sit above
+:mod:`roadheader.motion` (the given motions).
 """
 
 from __future__ import annotations
@@ -32,9 +42,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import checks
-from ..errors import InputError
+from ..errors import InputError, OutOfBoundsError
 from ..kinematics.chain import HEAD
 from ..kinematics.forward import ForwardResult, States, forward
+from ..model.actuators import LiftCylinders
+from ..model.bounds import MAX_FORCE, MAX_MOMENT, MAX_PICKS
 from ..model.machine import Machine, centre_machine
 from . import kernel, reference
 
@@ -52,31 +64,35 @@ BACKENDS = ("compiled", "numpy")
 class InverseDynamics:
     """The actuator loads of n states (module table).  ``Q`` ``(n, 3, 4)``: the generalized forces, parts
     (gravity, inertia, cutting) x actuators (theta1 N m, l_Y N, l_S N, theta3 N m); ``rates`` ``(n, 4)``:
-    omega1 rad/s, l_Y_dot mm/s, l_S_dot mm/s, omega3 rad/s.  ``res["F_Y"]`` etc. are ``(n,)``."""
+    omega1 rad/s, l_Y_dot mm/s, l_S_dot mm/s, omega3 rad/s; ``lift``: the machine's lift cylinders.
+    ``res["F_Y"]`` etc. are ``(n,)``; :attr:`unavailable` names the outputs this machine cannot give, and why.
+    """
 
     Q: np.ndarray
     rates: np.ndarray
     pinion_radius: float
-    lift_cylinders: int
-    cylinder_bore: float | None
-    cylinder_rod: float | None
+    lift: LiftCylinders
 
     @property
     def n_states(self) -> int:
         return self.Q.shape[0]
 
+    @property
+    def unavailable(self) -> dict[str, str]:
+        """Output name -> why the machine's data cannot give it (``{"p_Y": "... no lift-cylinder bore ..."}``);
+        empty when every output is available.  An unavailable output's column is NaN; a summary or a metric
+        should report it missing with this reason, never as a number."""
+        reason = self.lift.pressure_unavailable
+        return {} if reason is None else {"p_Y": reason}
+
     def _total(self, k: int) -> np.ndarray:
         return self.Q[:, :, k].sum(axis=1)
 
-    def pressure(self) -> np.ndarray:
-        """``p_Y`` (MPa per cylinder; module table)."""
-        F = self["F_Y"]
-        n, bore, rod = self.lift_cylinders, self.cylinder_bore, self.cylinder_rod
-        if bore is None:
-            return np.full(F.shape, np.nan)
-        cap = n * np.pi * bore**2 / 4
-        annulus = n * np.pi * (bore**2 - rod**2) / 4 if rod is not None else np.nan
-        return np.where(F >= 0, F / cap, F / annulus)
+    def pressure(self) -> np.ndarray | None:
+        """``p_Y`` (MPa per cylinder; module table), or None when it is :attr:`unavailable`."""
+        if self.lift.pressure_unavailable is not None:
+            return None
+        return self.lift.pressure(self["F_Y"])
 
     def __getitem__(self, name: str) -> np.ndarray:
         rho = self.pinion_radius * 1e-3                                  # m
@@ -87,7 +103,8 @@ class InverseDynamics:
             k = FORCES.index(name)
             return self._total(k) / rho if k == 0 else self._total(k)
         if name == "p_Y":
-            return self.pressure()
+            p = self.pressure()
+            return np.full(self.n_states, np.nan) if p is None else p
         if name == "P_H":
             return self._total(0) * w1 * 1e-3
         if name in ("P_Y", "P_S"):
@@ -117,12 +134,24 @@ def dynamics_of(machine: Machine):
 
 
 def check_pick_forces(F, n_states: int, n_picks: int) -> np.ndarray:
-    """``F`` as a C-contiguous float64 ``(n_states, n_picks, 3)`` array of finite forces (N), or an error."""
+    """``F`` as a C-contiguous float64 ``(n_states, n_picks, 3)`` array of finite forces (N) within
+    :data:`~roadheader.model.bounds.MAX_FORCE`, or an error."""
     F = checks.real_array(F, "pick_forces", ndim=3, finite=True)
     if F.shape != (n_states, n_picks, 3):
         raise InputError(f"pick_forces has shape {F.shape}; give ({n_states}, {n_picks}, 3): N on every pick "
                          "(inertial frame) at every state", key="pick_forces")
+    _within(F.reshape(n_states, -1), MAX_FORCE, "pick_forces", "a pick force component", "N")
     return np.ascontiguousarray(F, dtype=np.float64)
+
+
+def _within(a: np.ndarray, bound: float, key: str, what: str, unit: str) -> None:
+    """:class:`OutOfBoundsError` for the first row ``(n, k)`` of ``a`` with a component beyond ``bound``."""
+    beyond = ~(np.abs(a) <= bound).all(axis=1)
+    if beyond.any():
+        i = int(np.flatnonzero(beyond)[0])
+        x = float(a[i][np.argmax(np.abs(a[i]))])
+        raise OutOfBoundsError(f"{key}: state {i + 1}: {what} of {x:.6g} {unit} is beyond any machine's "
+                               f"(|x| <= {bound:g} {unit})", index=i, key=key)
 
 
 def inverse_dynamics(machine: Machine, states: Mapping[str, object] | States, pick_forces=None, *,
@@ -166,6 +195,8 @@ def from_kinematics(machine: Machine, res: ForwardResult, pick_forces=None, *, w
         wrench = checks.real_array(wrench, "wrench", ndim=2, finite=True)
         if wrench.shape != (n, 6):
             raise InputError(f"wrench has shape {wrench.shape}; give ({n}, 6)", key="wrench")
+        _within(wrench[:, :3], MAX_PICKS * MAX_FORCE, "wrench", "a force component", "N")
+        _within(wrench[:, 3:], MAX_MOMENT, "wrench", "a moment component", "N m")
     if backend == "compiled":
         packed = links.pack()
         if F is not None:
@@ -181,5 +212,17 @@ def from_kinematics(machine: Machine, res: ForwardResult, pick_forces=None, *, w
         Q = reference.generalized_forces(links, lp.dtheta2, lp.dtheta4, dyn, wrench)
     s = res.states
     rates = np.stack(np.broadcast_arrays(s.omega1, s.l_Y_dot, s.l_S_dot, s.omega3), axis=1).astype(float)
-    return InverseDynamics(Q, rates, machine.geometry.pinion_radius, dyn.lift_cylinders, dyn.cylinder_bore,
-                           dyn.cylinder_rod)
+    out = InverseDynamics(Q, rates, machine.geometry.pinion_radius, machine.actuators.lift)
+    _check_finite(out, res.bad)
+    return out
+
+
+def _check_finite(out: InverseDynamics, bad: np.ndarray) -> None:
+    """Every generalized force of the rows the kinematics did not mark bad is finite (the bounds on every input
+    keep it so: this is the check that they do), else :class:`OutOfBoundsError` for the first such row."""
+    # The other outputs are Q scaled by rho >= MIN_DIVISOR_LENGTH or times bounded rates: finite with it.
+    lost = ~np.isfinite(out.Q).all(axis=(1, 2)) & ~np.broadcast_to(bad, (out.n_states,))
+    if lost.any():
+        i = int(np.flatnonzero(lost)[0])
+        raise OutOfBoundsError(f"state {i + 1}: the actuator loads overflow (a force or power is not finite); the "
+                               "state, the mass properties or the pick forces are beyond any machine's", index=i)

@@ -1,4 +1,6 @@
-"""Mass properties of the six moving bodies, and what the dynamics needs besides (gravity, lift cylinders).
+"""Mass properties of the six moving bodies and gravity: what any dynamics (the inverse dynamics now, forward
+dynamics later) needs besides the kinematics.  The actuators that move the bodies are
+:mod:`~roadheader.model.actuators`.
 
 Body frames (MODEL.md "Bodies and forces"; origin, axes):
 
@@ -27,8 +29,8 @@ import numpy as np
 
 from .. import checks
 from ..errors import InputError
-from .bounds import MAX_INERTIA, MAX_LENGTH, MAX_MASS
-from .values import frozen, value_class
+from .bounds import MAX_GRAVITY, MAX_INERTIA, MAX_LENGTH, MAX_MASS
+from .values import frozen, show_vector as _vec, value_class
 
 #: The bodies in the order of every per-body array (and of :data:`roadheader.kinematics.chain.BODIES`).
 BODY_NAMES = ("turntable", "boom", "sleeve", "head", "cylinder_barrel", "cylinder_rod")
@@ -60,7 +62,7 @@ class RigidBody:
         object.__setattr__(self, "mass", checks.real(self.mass, "mass", lo=0.0, hi=MAX_MASS))
         com = checks.vector(self.com, "com")
         if np.abs(com).max() > MAX_LENGTH:
-            raise InputError(f"com = {list(com)} mm: a component exceeds {MAX_LENGTH:g} mm", key="com")
+            raise InputError(f"com = {_vec(com)} mm: a component exceeds {MAX_LENGTH:g} mm", key="com")
         entries = checks.vector(self.inertia, "inertia", 6)
         if np.abs(entries).max() > MAX_INERTIA:
             raise InputError(f"inertia: an entry exceeds {MAX_INERTIA:g} kg m^2", key="inertia")
@@ -68,10 +70,10 @@ class RigidBody:
             principal = np.linalg.eigvalsh(inertia_tensor(entries))
             scale = principal.max()
             if principal.min() <= INERTIA_RTOL * scale:
-                raise InputError(f"inertia {list(entries)} kg m^2 is not positive definite (principal moments "
+                raise InputError(f"inertia {_vec(entries)} kg m^2 is not positive definite (principal moments "
                                  f"{', '.join(f'{p:.6g}' for p in principal)}); a real body's are all > 0", key="inertia")
             if principal[2] > principal[0] + principal[1] + INERTIA_RTOL * scale:
-                raise InputError(f"inertia {list(entries)} kg m^2 breaks the triangle inequality: principal moments "
+                raise InputError(f"inertia {_vec(entries)} kg m^2 breaks the triangle inequality: principal moments "
                                  f"{', '.join(f'{p:.6g}' for p in principal)}, the largest exceeds the sum of the "
                                  "other two", key="inertia")
         object.__setattr__(self, "com", frozen(com))
@@ -86,19 +88,14 @@ class RigidBody:
 @value_class
 @dataclass(frozen=True, eq=False)
 class Dynamics:
-    """What the inverse dynamics needs besides the kinematics.
+    """The mass properties of the machine: what the dynamics needs besides the kinematics and the actuators.
 
     ``bodies``: a :class:`RigidBody` (or None: massless) per name of :data:`BODY_NAMES`, in that order;
-    ``gravity`` (3,) m/s^2, inertial frame; ``lift_cylinders``: how many identical cylinders the model's
-    ``l_Y`` stands for; ``cylinder_bore``, ``cylinder_rod``: mm (optional; pressures need the bore, and the
-    rod-side pressure the rod, which must be thinner than the bore).
+    ``gravity`` (3,) m/s^2, inertial frame (default ``[0, -9.81, 0]``).
     """
 
     bodies: tuple[RigidBody | None, ...] = (None,) * len(BODY_NAMES)
     gravity: np.ndarray = field(default_factory=lambda: np.array([0.0, -9.81, 0.0]))
-    lift_cylinders: int = 1
-    cylinder_bore: float | None = None
-    cylinder_rod: float | None = None
 
     def __post_init__(self):
         bodies = tuple(self.bodies)
@@ -106,18 +103,10 @@ class Dynamics:
             raise InputError(f"bodies: give a RigidBody or None for each of {', '.join(BODY_NAMES)}", key="bodies")
         object.__setattr__(self, "bodies", bodies)
         g = checks.vector(self.gravity, "gravity")
-        if np.abs(g).max() > 1e4:
-            raise InputError(f"gravity = {list(g)} m/s^2 is beyond any planet's", key="gravity")
+        if np.abs(g).max() > MAX_GRAVITY:
+            raise InputError(f"gravity = {_vec(g)} m/s^2 is beyond any planet's "
+                             f"(|g| <= {MAX_GRAVITY:g} m/s^2)", key="gravity")
         object.__setattr__(self, "gravity", frozen(g))
-        object.__setattr__(self, "lift_cylinders", checks.integer(self.lift_cylinders, "lift_cylinders", lo=1, hi=64))
-        for k in ("cylinder_bore", "cylinder_rod"):
-            if getattr(self, k) is not None:
-                object.__setattr__(self, k, checks.real(getattr(self, k), k, lo=0.0, lo_open=True, hi=MAX_LENGTH))
-        if self.cylinder_rod is not None and self.cylinder_bore is None:
-            raise InputError("cylinder_rod is given without cylinder_bore; give the bore too", key="cylinder_rod")
-        if self.cylinder_rod is not None and self.cylinder_rod >= self.cylinder_bore:
-            raise InputError(f"cylinder_rod = {self.cylinder_rod:g} mm must be smaller than cylinder_bore = "
-                             f"{self.cylinder_bore:g} mm", key="cylinder_rod")
 
     @classmethod
     def of(cls, bodies: dict[str, RigidBody], **kw) -> Dynamics:

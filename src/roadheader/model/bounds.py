@@ -27,5 +27,11 @@ MAX_PICKS = 10_000
 #: Any mass, kg, and any principal moment of inertia, kg m^2.
 MAX_MASS = 1e7
 MAX_INERTIA = 1e9
+#: Any force on one pick, N (a hundred thousand tonnes-force), and any moment of forces, N m (MAX_PICKS such
+#: forces at MAX_LENGTH).
+MAX_FORCE = 1e9
+MAX_MOMENT = 1e16
+#: Any gravity, m/s^2 (a thousand times the Earth's).
+MAX_GRAVITY = 1e4
 #: Any rock strength, MPa.
 MAX_STRENGTH = 1e4

@@ -21,7 +21,7 @@ from .. import checks
 from ..errors import InputError
 from .bounds import MAX_ANGLE, MAX_LENGTH, MIN_DIVISOR_LENGTH
 from .rotations import I1, I2, Sz, e1, wrap_angle
-from .values import frozen, value_class
+from .values import frozen, show_vector as _vec, value_class
 
 #: Relative tolerance of the planarity check r3_z == r4_z (MODEL.md: the cylinder moves in a plane normal to z).
 PLANE_TOLERANCE = 1e-9
@@ -94,7 +94,7 @@ class Geometry:
         for k in ("r2", "r3", "r4"):
             v = checks.vector(getattr(self, k), k)
             if np.abs(v).max() > MAX_LENGTH:
-                raise InputError(f"{k} = {list(v)} mm: a component exceeds {MAX_LENGTH:g} mm", key=k)
+                raise InputError(f"{k} = {_vec(v)} mm: a component exceeds {MAX_LENGTH:g} mm", key=k)
             put(k, frozen(v))
         r3z, r4z = self.r3[2], self.r4[2]
         if abs(r3z - r4z) > PLANE_TOLERANCE * max(1.0, abs(r3z), abs(r4z)):

@@ -1,4 +1,4 @@
-"""The machine: geometry, picks (explicit and generated), stroke limits and mass properties.
+"""The machine: geometry, picks (explicit and generated), stroke limits, mass properties and actuators.
 
 A :class:`Machine` made in code is checked exactly like one read from a file (the file schemas in
 :mod:`roadheader.io.schemas` only translate TOML into these objects): the geometry's own checks
@@ -15,6 +15,7 @@ import numpy as np
 
 from .. import checks
 from ..errors import InputError
+from .actuators import Actuators
 from .bodies import Dynamics
 from .bounds import MAX_ANGLE, MAX_LENGTH
 from .geometry import Geometry
@@ -76,7 +77,8 @@ class Machine:
 
     ``picks`` are the explicit picks, ``head`` a generated cutting head (either may be absent, not both);
     the machine's picks are the explicit ones first, then the head's, in :attr:`all_picks`.  ``dynamics``
-    holds the mass properties (None: no dynamics possible).  ``source`` says where the machine came from and
+    holds the mass properties (None: no dynamics possible), ``actuators`` what drives the joints (the lift
+    cylinders' count, bore and rod; :mod:`~roadheader.model.actuators`).  ``source`` says where the machine came from and
     ``assumptions`` are the plain-language statements ``machine show`` prints; neither takes part in
     comparisons.
     """
@@ -87,6 +89,7 @@ class Machine:
     head: CuttingHead | None = None
     limits: Limits = field(default_factory=Limits)
     dynamics: Dynamics | None = None
+    actuators: Actuators = field(default_factory=Actuators)
     source: str = field(default="(in memory)", compare=False)
     assumptions: tuple[str, ...] = field(default=(), compare=False)
     all_picks: Picks = field(init=False, repr=False, compare=False)
@@ -102,6 +105,8 @@ class Machine:
         if self.dynamics is not None and not isinstance(self.dynamics, Dynamics):
             raise InputError(f"dynamics must be a Dynamics or None, got {type(self.dynamics).__name__}",
                              key="dynamics")
+        if not isinstance(self.actuators, Actuators):
+            raise InputError(f"actuators must be an Actuators, got {type(self.actuators).__name__}", key="actuators")
         everything = self.picks if self.head is None else self.picks + self.head.picks
         if everything.n == 0:
             raise InputError("no picks: give explicit picks and/or a cutting head", key="picks")

@@ -22,6 +22,11 @@ def frozen(a, dtype=float) -> np.ndarray:
     return out
 
 
+def show_vector(v) -> str:
+    """``v`` as people write it in a message: ``[1, 2.5, 1e+06]`` (``%.6g``), never NumPy reprs."""
+    return "[" + ", ".join(f"{float(x):.6g}" for x in v) + "]"
+
+
 def cached(obj, name: str, make):
     """``make(obj)``, computed once per instance of a frozen object and kept on it.
 

@@ -9,6 +9,7 @@ import numpy as np
 
 from ..io.tables import write_table
 from ..kinematics.loop import stroke_range
+from ..model.actuators import LiftCylinders
 from ..model.bodies import BODY_NAMES, Dynamics
 from ..model.machine import LIMIT_KEYS, Machine
 from .outputs import picks_table
@@ -24,10 +25,10 @@ def machine_outputs(machine: Machine, picks_csv: Path | None, picks_tmp: Path | 
         save_head_figures(machine, figures_tmp)
 
 
-def _dynamics_lines(d: Dynamics) -> list[str]:
-    lines = [f"dynamics: gravity {_vec(d.gravity)} m/s^2, {d.lift_cylinders} lift cylinder(s)"
-             + (f", bore {d.cylinder_bore:g} mm" if d.cylinder_bore else "")
-             + (f", rod {d.cylinder_rod:g} mm" if d.cylinder_rod else "")]
+def _dynamics_lines(d: Dynamics, lift: LiftCylinders) -> list[str]:
+    lines = [f"dynamics: gravity {_vec(d.gravity)} m/s^2, {lift.count} lift cylinder(s)"
+             + (f", bore {lift.bore:g} mm" if lift.bore else "")
+             + (f", rod {lift.rod:g} mm" if lift.rod else "")]
     for name, b in zip(BODY_NAMES, d.bodies):
         lines.append(f"  {name}: " + ("massless" if b is None else
                                       f"{b.mass:g} kg, com {_vec(b.com)} mm, inertia {_vec(b.inertia)} kg m^2"))
@@ -85,7 +86,7 @@ def describe_machine(machine: Machine) -> str:
     if machine.n_picks > LIST_MAX_PICKS:
         lines.append(f"  ... and {machine.n_picks - LIST_MAX_PICKS} more (--picks-csv FILE lists them all)")
     if machine.dynamics is not None:
-        lines += _dynamics_lines(machine.dynamics)
+        lines += _dynamics_lines(machine.dynamics, machine.actuators.lift)
     lines.append("assumptions")
     lines += [f"  - {a}" for a in machine.assumptions] or ["  - none beyond MODEL.md"]
     return "\n".join(lines)

@@ -18,9 +18,16 @@
     axis = [0.0, 1.0, 0.0]        # optional (default radial); tip_angle (rad), width (mm) optional too
     [limits]                      # optional, each [min, max]
     l_Y = [1900.0, 2400.0]
-    [dynamics]                    # optional: gravity (m/s^2), lift_cylinders, cylinder_bore, cylinder_rod (mm)
+    [dynamics]                    # optional: gravity (m/s^2); and the lift cylinders (model/actuators.py):
+    lift_cylinders = 2            #   how many identical cylinders l_Y stands for (default 1)
+    cylinder_bore = 200.0         #   mm, optional: the pressure p_Y needs it
+    cylinder_rod = 140.0          #   mm, optional, < bore: the rod-side (pulling) pressure needs it
     [bodies.boom]                 # optional, per body: mass (kg), com (mm, body frame), inertia (kg m^2)
     mass = 4000.0
+
+``[dynamics]`` and ``[bodies]`` make the machine's mass properties (:class:`~roadheader.model.bodies.Dynamics`:
+gravity and the bodies); the lift-cylinder keys of ``[dynamics]`` make its actuators
+(:class:`~roadheader.model.actuators.Actuators`), which a machine has even without mass properties.
 
 The schema checks types and structure; every range and consistency check is the domain objects' own
 (:mod:`roadheader.model`), so a machine made in code is checked the same way.  Their errors are located here
@@ -35,6 +42,7 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from ...errors import InputError
+from ...model.actuators import Actuators, LiftCylinders
 from ...model.bodies import BODY_NAMES, Dynamics, RigidBody
 from ...model.geometry import Geometry
 from ...model.head import CuttingHead, ProfileSection
@@ -148,8 +156,9 @@ class _BodiesFile(Strict):
 class _DynamicsFile(Strict):
     gravity: Vec3 = Field([0.0, -9.81, 0.0], description="gravity in the inertial frame, m/s^2")
     lift_cylinders: int = Field(1, description="how many identical cylinders l_Y stands for (>= 1)")
-    cylinder_bore: float | None = Field(None, description="lift-cylinder bore, mm (pressures need it)")
-    cylinder_rod: float | None = Field(None, description="lift-cylinder rod diameter, mm, < bore")
+    cylinder_bore: float | None = Field(None, description="lift-cylinder bore, mm (the pressure p_Y needs it)")
+    cylinder_rod: float | None = Field(None, description="lift-cylinder rod diameter, mm, < bore (the rod-side "
+                                                         "pressure needs it)")
 
 
 class _MachineFile(Strict):
@@ -189,8 +198,13 @@ def _dynamics(spec: _MachineFile, source: str) -> Dynamics | None:
         b = getattr(spec.bodies, name) if spec.bodies is not None else None
         if b is not None:
             bodies[name] = build(lambda b=b: RigidBody(b.mass, b.com, b.inertia), source, f"bodies.{name}")
-    return build(lambda: Dynamics.of(bodies, gravity=d.gravity, lift_cylinders=d.lift_cylinders,
-                                     cylinder_bore=d.cylinder_bore, cylinder_rod=d.cylinder_rod), source, "dynamics")
+    return build(lambda: Dynamics.of(bodies, gravity=d.gravity), source, "dynamics")
+
+
+def _actuators(spec: _MachineFile, source: str) -> Actuators:
+    d = spec.dynamics or _DynamicsFile()
+    lift = build(lambda: LiftCylinders(d.lift_cylinders, d.cylinder_bore, d.cylinder_rod), source, "dynamics")
+    return Actuators(lift=lift)
 
 
 def machine_from_file_data(data: dict, source: str) -> Machine:
@@ -210,8 +224,9 @@ def machine_from_file_data(data: dict, source: str) -> Machine:
         notes.append("theta2_guess not given: 0 rad is used to select the assembly branch.")
     if head is not None and "tilt" not in data["cutting_head"] and "skew" not in data["cutting_head"]:
         notes.append("cutting_head tilt and skew not given: pick axes are radial (tilt = skew = 0).")
+    dynamics, actuators = _dynamics(spec, source), _actuators(spec, source)
     try:
-        return Machine(spec.name, geometry, picks, head, limits, _dynamics(spec, source), source, tuple(notes))
+        return Machine(spec.name, geometry, picks, head, limits, dynamics, actuators, source, tuple(notes))
     except InputError as exc:
         key = {"names": "picks"}.get(exc.key, exc.key)
         raise exc.located(f"{source}: {key + ': ' if key else ''}") from None
