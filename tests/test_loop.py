@@ -152,3 +152,41 @@ def test_unknown_solver():
 def test_extending_the_cylinder_raises_the_boom_on_the_paper_machine():
     lp = solve_loop(PAPER.geometry, np.linspace(2096, 2296, 11), 1.0)
     assert np.all(np.diff(lp.theta2) > 0) and np.all(lp.omega2 > 0)
+
+
+def test_scalar_inputs_name_their_row():
+    """A 0-d l_Y is one state: its error is the row error of state 0 (not an IndexError), its result (1,)."""
+    with pytest.raises(rh.UnreachableError) as info:
+        solve_loop(PAPER.geometry, np.array(5000.0))
+    assert info.value.index == 0
+    assert solve_loop(PAPER.geometry, np.array(2100.0), 1.0).omega2.shape == (1,)
+
+
+@pytest.mark.parametrize("kw, key", [({"l_Y": 1e155}, "l_Y"), ({"l_Y_dot": 1e200}, "l_Y_dot"),
+                                     ({"l_Y_ddot": -1e308}, "l_Y_ddot"), ({"l_Y": np.nan}, "l_Y")])
+def test_extreme_inputs_are_row_errors(kw, key):
+    args = {"l_Y": 2100.0, "l_Y_dot": 1.0, "l_Y_ddot": 1.0, **kw}
+    with pytest.raises((rh.OutOfBoundsError, rh.NonFiniteError)) as info:
+        solve_loop(PAPER.geometry, **args)
+    assert info.value.key == key and "\n" not in str(info.value)
+
+
+EXTREME = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.floats(-1e7, 1e7),
+                    st.floats(1300.0, 2600.0), st.sampled_from([0.0, -0.0, 5e-324, 1e308, -1e308, 1e155]))
+
+
+@settings(max_examples=300, deadline=None)
+@given(l_Y=st.lists(EXTREME, min_size=1, max_size=4), rates=st.lists(EXTREME, min_size=2, max_size=2),
+       solver=st.sampled_from(["closed-form", "newton"]), dtype=st.sampled_from([np.float64, np.longdouble]))
+def test_any_input_gives_finite_rows_or_their_errors(l_Y, rates, solver, dtype):
+    """Whatever the numbers: every row not reported is finite, and raising reports the first reported row."""
+    args = [np.array(l_Y, dtype=dtype), np.array(rates[0], dtype=dtype), np.array(rates[1], dtype=dtype)]
+    issues = []
+    lp = solve_loop(PAPER.geometry, *args, solver=solver, issues=issues)
+    bad = np.logical_or.reduce([m for m, _ in issues]) if issues else np.zeros(len(l_Y), dtype=bool)
+    for f in ("theta2", "omega2", "alpha2", "theta4", "omega4", "alpha4"):
+        assert np.isfinite(getattr(lp, f)[~bad]).all(), f
+    if issues:
+        with pytest.raises(rh.RoadheaderError) as info:
+            solve_loop(PAPER.geometry, *args, solver=solver)
+        assert info.value.index == min(err.index for _, err in issues)

@@ -37,7 +37,7 @@ from ..model.rotations import wrap_angle
 from . import kernel
 from .chain import HEAD, LinkMotion, link_motion
 from .loop import (
-    SOLVERS, LoopState, Solver, singular_error, singular_ratio, solve_loop, theta2_newton, unreachable_error,
+    SOLVERS, LoopState, Solver, loop_state, singular_error, singular_ratio, theta2_newton, unreachable_error,
 )
 from .model import Data, Model, model_of, unpack_links
 from .reference import PickMotion, pick_motion
@@ -87,6 +87,16 @@ class States:
 
     values: np.ndarray
     slew_input: str = "theta1"
+
+    def __post_init__(self):
+        v = self.values
+        if not (isinstance(v, np.ndarray) and v.dtype.kind == "f" and v.ndim == 2 and v.shape[0] == len(STATE_ORDER)
+                and v.shape[1] >= 1):
+            what = f"{v.dtype} {v.shape}" if isinstance(v, np.ndarray) else type(v).__name__
+            raise InputError(f"States.values is {what}; need a float array of shape ({len(STATE_ORDER)}, n_states) "
+                             f"with rows {', '.join(STATE_ORDER)} (make_states builds one from columns)", key="states")
+        if self.slew_input not in ("theta1", "H"):
+            raise InputError(f"States.slew_input = {self.slew_input!r}; valid: theta1, H", key="states")
 
     @property
     def n_states(self) -> int:
@@ -294,7 +304,7 @@ def forward(
     if backend == "compiled":
         lp, pm, links = _compiled(machine, s, solver, threads, out, issues)
     else:
-        lp = solve_loop(machine.geometry, s.l_Y, s.l_Y_dot, s.l_Y_ddot, solver=solver, issues=issues)
+        lp = loop_state(machine.geometry, s.l_Y, s.l_Y_dot, s.l_Y_ddot, solver=solver, issues=issues)
         if backend == "numpy":
             links = link_motion(machine.geometry, theta1=s.theta1, omega1=s.omega1, alpha1=s.alpha1,
                                 theta2=lp.theta2, omega2=lp.omega2, alpha2=lp.alpha2, l_S=s.l_S, l_S_dot=s.l_S_dot,
@@ -319,7 +329,8 @@ def _compiled(machine: Machine, s: States, solver: Solver, threads: int, out: Pi
     values = np.ascontiguousarray(s.values, dtype=np.float64)
     theta2 = None
     if solver != "closed-form":
-        theta2 = theta2_newton(g, s.l_Y, issues=issues)  # Newton in NumPy; the rest compiled
+        # Newton in NumPy (in the states' own precision, np.longdouble too); the rest compiled, in float64
+        theta2 = np.ascontiguousarray(theta2_newton(g, s.l_Y, issues=issues), dtype=np.float64)
     if out is None:
         out = PickMotion(np.empty((n, p, 3)), np.empty((n, p, 3)), np.empty((n, p, 3)))
     links = np.empty((n, 6, kernel.LINK_SIZE))
@@ -347,12 +358,11 @@ def forward_kinematics(model: Model, data: Data, threads: int = 1) -> Data:
     """
     if type(data) is not Data or data.model is not model:
         raise InputError("forward_kinematics needs a Data made by model.create_data()", key="data")
-    if threads == 1:  # the kernel's serial driver on the buffers' flat views, with no checks in between
-        flagged = kernel.forward_serial(model.geo, data.states, model.r1_flat, data.states[0], False, data.links,
-                                        *data.flat_picks, data.loop, data.flags)
+    if threads == 1:  # the kernel's serial driver on the buffers' own flat views, with no checks in between
+        flagged = kernel.forward_serial(*data._serial)
     else:
-        flagged = kernel.run(model.geo, data.states, model.r1, None, threads, data.links, data.position, data.velocity,
-                             data.acceleration, data.loop, data.flags)
+        geo, states, r1, given, *buffers = data._parallel
+        flagged = kernel.run(geo, states, r1, given, checks.integer(threads, "threads", lo=1), *buffers)
     if flagged:
         _diagnose(model, data)
     return data
@@ -360,5 +370,5 @@ def forward_kinematics(model: Model, data: Data, threads: int = 1) -> Data:
 
 def _diagnose(model: Model, data: Data) -> None:
     """Raise the error of the first flagged state (the slow, precise path)."""
-    forward(model.machine, dict(zip(STATE_ORDER, data.states)), backend="numpy")
+    forward(model.machine, dict(zip(STATE_ORDER, data._serial[1])), backend="numpy")
     raise RoadheaderError("a state was flagged by the kernel but passes every check; please report this")

@@ -44,8 +44,10 @@ import numpy as np
 
 from .. import checks
 from ..errors import InputError, RowError, SingularPoseError, flag_rows, settle
+from ..model.bounds import MAX_ANGLE, MAX_LENGTH, MAX_LINEAR_ACCEL, MAX_LINEAR_RATE
 from ..model.machine import Machine
 from ..model.rotations import Rz, apply, wrap_angle
+from ..model.values import frozen, show_vector
 from .chain import head_points
 from .forward import ERRORS
 from .loop import cylinder_length, loop_derivatives, theta2_closed_form
@@ -70,6 +72,16 @@ class Point:
     theta3: float = 0.0
     name: str = "O3"
 
+    def __post_init__(self):
+        if not isinstance(self.name, str):
+            raise InputError(f"point.name must be a string, got {type(self.name).__name__}", key="point")
+        r1 = checks.vector(self.r1, "point.r1")
+        if not (np.abs(r1) <= MAX_LENGTH).all():
+            raise InputError(f"point.r1 = {show_vector(r1)} mm: give finite components within {MAX_LENGTH:g} mm "
+                             "(head frame)", key="point")
+        object.__setattr__(self, "r1", frozen(r1))
+        object.__setattr__(self, "theta3", checks.real(self.theta3, "point.theta3", lo=-MAX_ANGLE, hi=MAX_ANGLE))
+
     def offset(self, machine: Machine) -> np.ndarray:
         """``c = r2 + R3 r1``: the point from O7 in the boom frame, mm."""
         return machine.geometry.r2 + apply(Rz(self.theta3), self.r1)
@@ -79,9 +91,19 @@ def head_centre() -> Point:
     return Point(np.zeros(3))
 
 
+def _point(point) -> Point:
+    """``point``, or O3 for None; :class:`InputError` for anything but a :class:`Point`."""
+    if point is None:
+        return head_centre()
+    if not isinstance(point, Point):
+        raise InputError(f"point must be a Point (head_centre(), pick_point(machine, name) or Point(r1, theta3)), "
+                         f"got {type(point).__name__}", key="point")
+    return point
+
+
 def pick_point(machine: Machine, name: str, theta3: float = 0.0) -> Point:
     """The named pick at head angle ``theta3``; :class:`InputError` naming the valid picks if unknown."""
-    theta3 = checks.real(theta3, "theta3", lo=-1e9, hi=1e9)
+    theta3 = checks.real(theta3, "theta3", lo=-MAX_ANGLE, hi=MAX_ANGLE)
     if name not in machine.pick_names:
         shown = ", ".join(machine.pick_names[:10]) + (" ..." if machine.n_picks > 10 else "")
         raise InputError(f"no pick named {name!r}; the machine's picks are {shown}")
@@ -162,12 +184,10 @@ def inverse(machine: Machine, targets, velocities=None, accelerations=None, *, p
     row, or a singular Jacobian raises :class:`UnreachableTargetError` / :class:`SingularPoseError` (with
     ``errors="nan"`` its row is NaN in every column and recorded in ``bad`` / ``issues``).
     """
-    from ..model.bounds import MAX_LENGTH, MAX_LINEAR_ACCEL, MAX_LINEAR_RATE
-
     if not isinstance(machine, Machine):
         raise InputError(f"machine must be a Machine, got {type(machine).__name__}", key="machine")
     checks.choice(errors, "errors", ERRORS)
-    point = point or head_centre()
+    point = _point(point)
     g, lim = machine.geometry, machine.limits
     given = _targets(targets, "targets", None, np.inf)
     p = np.where(np.abs(given) <= MAX_LENGTH, given, np.nan)
@@ -307,7 +327,7 @@ def face_inverse(machine: Machine, u, v, l_S, heading: float = 0.0, point: Point
     cylinder's other assembly mode (the branch check of :func:`inverse`).
     """
     g = machine.geometry
-    c = (point or head_centre()).offset(machine)
+    c = _point(point).offset(machine)
     u, v, l_S = np.broadcast_arrays(*(checks.real_array(x, k) for k, x in (("u", u), ("v", v), ("l_S", l_S))))
     L = g.l_J + l_S
     with np.errstate(invalid="ignore"):

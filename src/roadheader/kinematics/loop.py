@@ -37,7 +37,11 @@ from typing import Literal
 import numpy as np
 
 from .. import checks
-from ..errors import ConvergenceError, InputError, SingularPoseError, UnreachableError, flag_rows
+from ..errors import (
+    ConvergenceError, InputError, NonFiniteError, OutOfBoundsError, SingularPoseError, UnreachableError, flag_rows,
+    settle,
+)
+from ..model.bounds import MAX_LENGTH, MAX_LINEAR_ACCEL, MAX_LINEAR_RATE
 from ..model.geometry import Geometry, LoopConstants
 from ..model.rotations import Rz, Sz, apply, as_float, e2, wrap_angle
 
@@ -249,24 +253,55 @@ class LoopState:
     dtheta4: np.ndarray
 
 
+#: The bound of each loop input (:mod:`~roadheader.model.bounds`) and its unit.
+INPUT_BOUNDS = {"l_Y": (MAX_LENGTH, "mm"), "l_Y_dot": (MAX_LINEAR_RATE, "mm/s"),
+                "l_Y_ddot": (MAX_LINEAR_ACCEL, "mm/s^2")}
+
+
 def solve_loop(
     geom: Geometry, l_Y, l_Y_dot=0.0, l_Y_ddot=0.0, *, solver: Solver = "closed-form", issues: list | None = None
 ) -> LoopState:
     """theta2, theta4 and their rates from the lift-cylinder motion (paper Table 1, first column).
 
-    ``l_Y``, ``l_Y_dot``, ``l_Y_ddot``: mm, mm/s, mm/s^2, broadcastable ``(n_states,)``.
-    Raises :class:`UnreachableError`, :class:`SingularPoseError` or
-    :class:`ConvergenceError` for the first bad state; with an ``issues`` list
+    ``l_Y``, ``l_Y_dot``, ``l_Y_ddot``: mm, mm/s, mm/s^2, broadcastable ``(n_states,)`` (or scalars: then
+    every field is ``(1,)``).  Each must be finite and within :data:`INPUT_BOUNDS` (so that nothing
+    overflows).  Raises :class:`NonFiniteError`, :class:`OutOfBoundsError`, :class:`UnreachableError`,
+    :class:`SingularPoseError` or :class:`ConvergenceError` for the first bad state; with an ``issues`` list
     those states give NaN (positions stay finite at a singular pose, rates do not).
     """
     checks.choice(solver, "solver", SOLVERS)
     args = [checks.real_array(v, k, ndim=(0, 1), keep_float_dtype=True)
             for k, v in (("l_Y", l_Y), ("l_Y_dot", l_Y_dot), ("l_Y_ddot", l_Y_ddot))]
     try:
-        l_Y, l_Y_dot, l_Y_ddot = np.broadcast_arrays(*args)
+        args = [np.atleast_1d(a) for a in np.broadcast_arrays(*args)]   # 1-D, so every error names its row
     except ValueError:
         raise InputError(f"l_Y, l_Y_dot, l_Y_ddot have shapes {[a.shape for a in args]}; give (n_states,) arrays "
                          "of one length (or scalars)", key="l_Y") from None
+    own: list = []
+    for j, (k, a) in enumerate(zip(INPUT_BOUNDS, args)):
+        bound, unit = INPUT_BOUNDS[k]
+        finite, within = np.isfinite(a), np.abs(a) <= bound
+        if within.all():
+            continue
+        flag_rows(~finite, lambda i, k=k: NonFiniteError(f"{k} is NaN or infinite; give a finite number",
+                                                         index=i, key=k), own)
+        flag_rows(finite & ~within, lambda i, k=k, a=a, bound=bound, unit=unit: OutOfBoundsError(
+            f"{k} = {a[i]:.6g} {unit} is beyond any machine's (|{k}| <= {bound:g} {unit})", index=i, key=k), own)
+        args[j] = np.where(within, a, np.nan)    # NaN in exactly the quantities that depend on it
+    # Every problem is collected first, so that raising reports the earliest bad row of any kind.
+    lp = loop_state(geom, *args, solver=solver, issues=own)
+    if issues is None:
+        settle(own, "raise", len(args[0]))
+    else:
+        issues.extend(own)
+    return lp
+
+
+def loop_state(geom: Geometry, l_Y: np.ndarray, l_Y_dot: np.ndarray, l_Y_ddot: np.ndarray, *,
+               solver: Solver = "closed-form", issues: list | None = None) -> LoopState:
+    """:func:`solve_loop` of inputs already checked: ``(n_states,)`` float arrays of one shape, finite and
+    within :data:`INPUT_BOUNDS` or NaN where a caller has already reported the row (as
+    :func:`~roadheader.kinematics.forward.forward` does)."""
     solve = theta2_closed_form if solver == "closed-form" else theta2_newton
     theta2 = solve(geom, l_Y, issues=issues)
     c = geom.loop

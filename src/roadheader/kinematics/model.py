@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import checks
 from ..errors import InputError
 from ..model.machine import Machine
 from ..model.values import cached, frozen
@@ -27,7 +28,7 @@ class Model:
     (:func:`~roadheader.kinematics.kernel.pack`), and ``r1`` ``(n_picks, 3)`` float64 C-contiguous.
 
     :func:`model_of` keeps one model per machine object, so the library builds it once however often a
-    machine is evaluated.
+    machine is evaluated.  Its attributes cannot be replaced (the kernel trusts their shapes).
     """
 
     __slots__ = ("machine", "geo", "r1", "r1_flat", "state_range")
@@ -38,10 +39,11 @@ class Model:
         lim = machine.limits
         limits = np.array([lim.l_Y or (-np.inf, np.inf), lim.l_S or (-np.inf, np.inf),
                            lim.slew_angle(machine.geometry.pinion_radius) or (-np.inf, np.inf)], dtype=float)
-        self.machine = machine
-        self.geo = frozen(kernel.pack(machine.geometry, limits))
-        self.r1 = frozen(machine.r1)
-        self.r1_flat = self.r1.reshape(-1)
+        put = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 -- read-only: set once, here
+        put("machine", machine)
+        put("geo", frozen(kernel.pack(machine.geometry, limits)))
+        put("r1", frozen(machine.r1))
+        put("r1_flat", self.r1.reshape(-1))
         # Per state row (STATE_ORDER), the values that pass every check: the physical bounds and [limits].
         # Two versions: the slew given as theta1, and as H (whose bounds are the length's, over rho).
         lo, hi = -kernel.STATE_BOUNDS.copy(), kernel.STATE_BOUNDS.copy()
@@ -50,8 +52,14 @@ class Model:
         rack_lo, rack_hi = lo.copy(), hi.copy()
         rack_lo[:3] = np.maximum(lo[:3], -kernel.STATE_BOUNDS[3:6] / machine.geometry.pinion_radius)
         rack_hi[:3] = np.minimum(hi[:3], kernel.STATE_BOUNDS[3:6] / machine.geometry.pinion_radius)
-        self.state_range = {"theta1": (frozen(lo[:, None]), frozen(hi[:, None])),
-                            "H": (frozen(rack_lo[:, None]), frozen(rack_hi[:, None]))}
+        put("state_range", {"theta1": (frozen(lo[:, None]), frozen(hi[:, None])),
+                            "H": (frozen(rack_lo[:, None]), frozen(rack_hi[:, None]))})
+
+    def __setattr__(self, name, value):
+        raise InputError(f"Model.{name} cannot be set: a model is fixed when it is made from its machine "
+                         "(make another with rh.Model(machine))", key=name)
+
+    __delattr__ = __setattr__
 
     @property
     def n_picks(self) -> int:
@@ -71,28 +79,45 @@ class Data:
     """Buffers for n states of one :class:`Model` (float64, C-contiguous, reused call after call).
 
     ``states`` ``(12, n)`` in :data:`~roadheader.kinematics.forward.STATE_ORDER` (write the inputs here);
-    after :func:`~roadheader.kinematics.forward.forward_kinematics`: ``position``, ``velocity``, ``acceleration`` ``(n, n_picks, 3)``
-    (inertial, mm, mm/s, mm/s^2), ``links`` ``(n, 6, 24)`` (packed, see :mod:`~roadheader.kinematics.kernel`;
-    :attr:`link_motion` views it), ``loop`` ``(9, n)`` and ``flags`` ``(n,)``.
+    after :func:`~roadheader.kinematics.forward.forward_kinematics`: ``position``, ``velocity``,
+    ``acceleration`` ``(n, n_picks, 3)`` (inertial, mm, mm/s, mm/s^2), ``links`` ``(n, 6, 24)`` (packed, see
+    :mod:`~roadheader.kinematics.kernel`; :attr:`link_motion` views it), ``loop`` ``(9, n)`` and ``flags``
+    ``(n,)``.
+
+    The buffers' shapes and dtypes are fixed here: write into them (``data.states[:, 0] = q``); assigning an
+    attribute is an :class:`InputError`.  The kernel reads and writes its own views of the same memory, made
+    here, so even an array reshaped in place (``data.states.shape = ...``) cannot make it run out of bounds.
     """
 
     __slots__ = ("model", "n_states", "states", "position", "velocity", "acceleration", "links", "loop", "flags",
-                 "flat_picks")
+                 "_serial", "_parallel")
 
     def __init__(self, model: Model, n_states: int = 1):
-        from .. import checks
-
         if not isinstance(model, Model):
             raise InputError(f"Data needs a Model, got {type(model).__name__}", key="model")
         n = checks.integer(n_states, "n_states", lo=1, hi=1 << 31)
         p = model.n_picks
-        self.model, self.n_states = model, n
-        self.states = np.zeros((12, n))
-        self.position, self.velocity, self.acceleration = (np.empty((n, p, 3)) for _ in range(3))
-        self.links = np.empty((n, 6, kernel.LINK_SIZE))
-        self.loop = np.empty((kernel.LOOP_ROWS, n))
-        self.flags = np.empty(n, dtype=np.int8)
-        self.flat_picks = tuple(a.reshape(-1) for a in (self.position, self.velocity, self.acceleration))
+        put = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 -- read-only: set once, here
+        put("model", model)
+        put("n_states", n)
+        buffers = {"states": np.zeros((12, n)), "position": np.empty((n, p, 3)), "velocity": np.empty((n, p, 3)),
+                   "acceleration": np.empty((n, p, 3)), "links": np.empty((n, 6, kernel.LINK_SIZE)),
+                   "loop": np.empty((kernel.LOOP_ROWS, n)), "flags": np.empty(n, dtype=np.int8)}
+        for k, v in buffers.items():
+            put(k, v)
+        # The kernel's arguments: views of the buffers (and of the model's arrays) that only this object holds.
+        geo, states, r1 = model.geo.view(), buffers["states"].view(), model.r1.view()
+        links, loop, flags = (buffers[k].view() for k in ("links", "loop", "flags"))
+        picks = tuple(buffers[k].view() for k in ("position", "velocity", "acceleration"))
+        put("_serial", (geo, states, r1.reshape(-1), states[0], False, links,
+                        *(a.reshape(-1) for a in picks), loop, flags))
+        put("_parallel", (geo, states, r1, None, links, *picks, loop, flags))
+
+    def __setattr__(self, name, value):
+        raise InputError(f"Data.{name} cannot be set: its buffers are fixed by model.create_data(); write into "
+                         f"them instead (data.states[:, i] = ...)", key=name)
+
+    __delattr__ = __setattr__
 
     @property
     def picks(self) -> PickMotion:
