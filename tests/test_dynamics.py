@@ -10,6 +10,8 @@ from scipy.integrate import simpson
 
 import roadheader as rh
 from roadheader.dynamics import inverse_dynamics
+from roadheader.dynamics.inverse import from_kinematics
+from roadheader.model.machine import centre_machine
 from roadheader.dynamics.pinocchio import rnea_actuator_forces
 from roadheader.dynamics.reference import pick_wrench
 from roadheader.errors import InputError
@@ -228,3 +230,37 @@ def test_bad_pick_forces_and_machines_are_named():
         inverse_dynamics(machine, s, np.full((2, 72, 3), np.nan))
     with pytest.raises(rh.InputError, match="no mass properties"):
         inverse_dynamics(rh.load_machine("paper-2016"), s)
+
+
+T72 = rh.load_machine("transverse-72")
+MAGNITUDE = st.one_of(st.floats(allow_nan=True, allow_infinity=True),
+                      st.integers(-308, 308).map(lambda k: 10.0**k), st.sampled_from([5e-324, 1e308, -1e308]))
+
+
+@settings(max_examples=120, deadline=None)
+@given(force=MAGNITUDE, rate=MAGNITUDE, accel=MAGNITUDE, wrench=st.booleans())
+def test_extreme_loads_and_rates_are_finite_or_typed_errors(force, rate, accel, wrench):
+    """Pick forces of 1e200 N, rates of 1e300 mm/s: a typed one-line error naming the input, or finite outputs."""
+    s = {"H": [0.0], "H_dot": [rate], "l_Y": [1900.0], "l_Y_dot": [rate], "l_Y_ddot": [accel], "l_S": [1500.0],
+         "omega3": [min(abs(rate), 1e4)], "alpha3": [accel]}
+    F = np.full((1, T72.n_picks, 3), force)
+    try:
+        if wrench:
+            res = rh.forward(centre_machine(T72), s)
+            d = from_kinematics(T72, res, wrench=np.full((1, 6), force))
+        else:
+            d = inverse_dynamics(T72, s, F)
+    except rh.RoadheaderError as exc:
+        assert "\n" not in str(exc) and "np.float64(" not in str(exc)
+        return
+    for k, v in d.columns().items():
+        assert np.isfinite(v).all(), k
+
+
+def test_forces_beyond_any_machine_are_out_of_bounds():
+    s = {"H": [0.0, 0.0], "l_Y": 1900.0, "l_S": 1500.0}
+    F = np.zeros((2, T72.n_picks, 3))
+    F[1, 3, 2] = 1e200
+    with pytest.raises(rh.OutOfBoundsError, match=r"pick_forces: state 2: .*1e\+200 N") as info:
+        inverse_dynamics(T72, s, F)
+    assert info.value.index == 1

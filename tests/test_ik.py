@@ -8,7 +8,7 @@ from hypothesis import strategies as st
 
 import roadheader as rh
 from samples import with_picks
-from roadheader.kinematics.inverse import UnreachableTargetError, face_inverse, inverse, pick_point
+from roadheader.kinematics.inverse import Point, UnreachableTargetError, face_inverse, inverse, pick_point
 from roadheader.planning.workspace import face_view, head_centre
 from strategies import machines, states
 
@@ -154,3 +154,36 @@ def test_rate_ik_against_finite_differences_on_random_geometries(data):
     scale = 1e-9 * (1 + np.abs([getattr(ik0, q + d)[0] for q in ("H", "l_Y", "l_S") for d in ("_dot", "_ddot")]))
     floor = 1e-6  # float64 second differences of strokes of ~1e3 mm at h = 0.02 s
     assert np.all(errs[1] <= errs[0] / 3 + floor + scale), errs
+
+
+MALFORMED_POINTS = st.one_of(
+    st.text(max_size=4), st.floats(), st.lists(st.floats(), max_size=4), st.none().map(lambda _: object()),
+    st.builds(lambda r1, t: (r1, t), st.lists(st.floats(), max_size=4), st.floats()))
+
+
+@settings(max_examples=100, deadline=None)
+@given(point=MALFORMED_POINTS)
+def test_a_malformed_point_is_an_input_error(point):
+    for call in (lambda: inverse(LIMITED, [[3000.0, 0.0, 0.0]], point=point),
+                 lambda: face_inverse(LIMITED, 0.0, 0.0, 1600.0, point=point)):
+        with pytest.raises(rh.InputError, match="point"):
+            call()
+
+
+@settings(max_examples=100, deadline=None)
+@given(r1=st.lists(st.one_of(st.floats(), st.sampled_from([1e300, -1e7, 5e-324])), min_size=0, max_size=4),
+       theta3=st.one_of(st.floats(), st.floats(-10, 10)))
+def test_points_are_checked_when_made(r1, theta3):
+    """Point(r1, theta3): three finite coordinates within MAX_LENGTH and a finite bounded angle, or InputError;
+    a valid point is driven to a target (or its row error)."""
+    try:
+        p = Point(r1, theta3)
+    except rh.InputError as exc:
+        assert "\n" not in str(exc)
+        return
+    assert p.r1.shape == (3,) and not p.r1.flags.writeable
+    try:
+        res = inverse(LIMITED, [[3000.0, 200.0, 0.0]], point=p, errors="nan")
+    except rh.RoadheaderError:
+        return
+    assert res.bad[0] or np.isfinite(res.l_Y[0])

@@ -151,3 +151,79 @@ def test_kinematics_imports_flow_one_way():
     g = grimp.build_graph("roadheader")
     assert g.find_shortest_chain(importer="roadheader.kinematics.model", imported="roadheader.kinematics.forward") is None
     assert g.find_shortest_chain(importer="roadheader.kinematics.forward", imported="roadheader.kinematics.model")
+
+
+T72 = rh.load_machine("transverse-72")
+STATE = np.array([0.1, 0.2, 0.3, 2100.0, 5.0, 1.0, 1600.0, 3.0, 1.0, 0.3, 2.0, 0.5])
+#: Anything a user might assign or pass: arrays of every shape and dtype, lists, scalars, strings, None.
+JUNK = st.one_of(
+    st.tuples(st.lists(st.integers(0, 30), min_size=0, max_size=3),
+              st.sampled_from([np.float64, np.float32, np.int8, np.longdouble, np.complex128, bool])).map(
+        lambda t: np.ones(t[0], dtype=t[1])),
+    st.lists(st.floats(allow_nan=False), max_size=5), st.floats(), st.integers(), st.text(max_size=3), st.none())
+
+
+def _reference(machine, state):
+    return rh.forward(machine, dict(zip(rh.STATE_ORDER, state[:, None])), backend="numpy")
+
+
+@settings(max_examples=150, deadline=None)
+@given(name=st.sampled_from(["states", "position", "velocity", "acceleration", "links", "loop", "flags", "model",
+                             "n_states", "_serial", "_parallel", "picks", "other"]),
+       value=JUNK, reshape=st.booleans(), threads=st.sampled_from([1, 2]))
+def test_data_buffers_cannot_be_replaced(name, value, reshape, threads):
+    """Assigning any attribute of Data is an InputError and changes nothing; an array reshaped in place leaves
+    the kernel on its own views: the next call still gives the NumPy chain's answer, in bounds."""
+    model = rh.Model(T72)
+    data = model.create_data(2)
+    data.states[:] = STATE[:, None]
+    with pytest.raises(rh.InputError):
+        setattr(data, name, value)
+    with pytest.raises(rh.InputError):
+        delattr(data, "states")
+    if reshape:
+        data.states.shape = (24,)                   # the public array only; the kernel's view keeps (12, 2)
+        data.position.shape = (-1,)
+    rh.forward_kinematics(model, data, threads=threads)
+    ref = _reference(T72, STATE)
+    np.testing.assert_allclose(data.velocity.reshape(2, -1, 3)[1], ref.picks.velocity[0], rtol=1e-9, atol=1e-6)
+
+
+@settings(max_examples=60, deadline=None)
+@given(name=st.sampled_from(["machine", "geo", "r1", "r1_flat", "state_range", "other"]), value=JUNK)
+def test_model_attributes_cannot_be_replaced(name, value):
+    model = rh.Model(T72)
+    with pytest.raises(rh.InputError):
+        setattr(model, name, value)
+    assert model.geo.shape[0] > 30 and model.r1.shape == (T72.n_picks, 3)
+
+
+@pytest.mark.parametrize("threads", [None, "1", 0, -1, 1.5, [1], "two"])
+def test_forward_kinematics_threads_are_checked(threads):
+    model = rh.Model(T72)
+    data = model.create_data(1)
+    data.states[:, 0] = STATE
+    with pytest.raises(rh.InputError, match="threads"):
+        rh.forward_kinematics(model, data, threads=threads)
+
+
+@settings(max_examples=100, deadline=None)
+@given(values=JUNK, slew=st.sampled_from(["theta1", "H", "x"]), backend=st.sampled_from(["compiled", "numpy"]))
+def test_states_objects_are_checked(values, slew, backend):
+    """A States of any array is a result or an InputError: never read out of bounds, never a numba TypingError."""
+    try:
+        s = rh.States(values, slew)
+    except rh.InputError:
+        return
+    try:
+        rh.forward(T72, s, backend=backend, errors="nan")
+    except rh.RoadheaderError as exc:
+        assert "\n" not in str(exc)
+
+
+@pytest.mark.parametrize("solver", ["closed-form", "newton"])
+def test_longdouble_states_with_either_solver(solver):
+    """np.longdouble states: Newton runs in their precision and the kernel in float64 (no TypingError)."""
+    s = {"H": np.longdouble([0.0, 10.0]), "l_Y": np.longdouble([2100.0, 2150.0]), "l_S": np.longdouble(1600.0)}
+    fast, slow = rh.forward(T72, s, solver=solver), rh.forward(T72, s, solver=solver, backend="numpy")
+    np.testing.assert_allclose(fast["theta2"], np.asarray(slow["theta2"], dtype=float), rtol=1e-12)

@@ -55,7 +55,7 @@ class Model:
         put("state_range", {"theta1": (frozen(lo[:, None]), frozen(hi[:, None])),
                             "H": (frozen(rack_lo[:, None]), frozen(rack_hi[:, None]))})
 
-    def __setattr__(self, name, value):
+    def __setattr__(self, name, value=None):
         raise InputError(f"Model.{name} cannot be set: a model is fixed when it is made from its machine "
                          "(make another with rh.Model(machine))", key=name)
 
@@ -113,7 +113,7 @@ class Data:
                         *(a.reshape(-1) for a in picks), loop, flags))
         put("_parallel", (geo, states, r1, None, links, *picks, loop, flags))
 
-    def __setattr__(self, name, value):
+    def __setattr__(self, name, value=None):
         raise InputError(f"Data.{name} cannot be set: its buffers are fixed by model.create_data(); write into "
                          f"them instead (data.states[:, i] = ...)", key=name)
 
