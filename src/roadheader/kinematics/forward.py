@@ -19,7 +19,8 @@ rho: ``theta1 = H / rho`` (and likewise for the rates).
 Three backends compute the same quantities: ``"compiled"`` (the numba kernel), ``"numpy"`` (the chain of
 :mod:`~roadheader.kinematics.chain` in NumPy, which also runs in ``np.longdouble``) and ``"paper"`` (the
 paper's own m1..m4, n5..n12 terms, :mod:`~roadheader.kinematics.reference`: an independent derivation, pick
-motion only).
+motion only).  :func:`forward_kinematics` is the 1 kHz path: the compiled kernel on the preallocated buffers of
+:mod:`~roadheader.kinematics.model`, diagnosed by :func:`forward` only when the kernel flags a state.
 """
 
 from __future__ import annotations
