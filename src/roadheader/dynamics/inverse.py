@@ -42,7 +42,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import checks
-from ..errors import InputError, OutOfBoundsError
+from ..errors import InputError, NonFiniteError, OutOfBoundsError
 from ..kinematics.chain import HEAD
 from ..kinematics.forward import ForwardResult, States, forward
 from ..model.actuators import LiftCylinders
@@ -136,7 +136,7 @@ def dynamics_of(machine: Machine):
 def check_pick_forces(F, n_states: int, n_picks: int) -> np.ndarray:
     """``F`` as a C-contiguous float64 ``(n_states, n_picks, 3)`` array of finite forces (N) within
     :data:`~roadheader.model.bounds.MAX_FORCE`, or an error."""
-    F = checks.real_array(F, "pick_forces", ndim=3, finite=True)
+    F = checks.real_array(F, "pick_forces", ndim=3)                 # finite: by _within's bound
     if F.shape != (n_states, n_picks, 3):
         raise InputError(f"pick_forces has shape {F.shape}; give ({n_states}, {n_picks}, 3): N on every pick "
                          "(inertial frame) at every state", key="pick_forces")
@@ -145,13 +145,19 @@ def check_pick_forces(F, n_states: int, n_picks: int) -> np.ndarray:
 
 
 def _within(a: np.ndarray, bound: float, key: str, what: str, unit: str) -> None:
-    """:class:`OutOfBoundsError` for the first row ``(n, k)`` of ``a`` with a component beyond ``bound``."""
-    beyond = ~(np.abs(a) <= bound).all(axis=1)
-    if beyond.any():
-        i = int(np.flatnonzero(beyond)[0])
-        x = float(a[i][np.argmax(np.abs(a[i]))])
-        raise OutOfBoundsError(f"{key}: state {i + 1}: {what} of {x:.6g} {unit} is beyond any machine's "
-                               f"(|x| <= {bound:g} {unit})", index=i, key=key)
+    """:class:`NonFiniteError` / :class:`OutOfBoundsError` for the first row ``(n, k)`` of ``a`` with a component
+    that is not finite or beyond ``bound``."""
+    if a.size == 0 or (a.max() <= bound and a.min() >= -bound):     # two reductions, no temporary; NaN fails
+        return
+    finite = np.isfinite(a).all(axis=1)
+    if not finite.all():
+        i = int(np.flatnonzero(~finite)[0])
+        raise NonFiniteError(f"{key}: state {i + 1}: {what} is NaN or infinite; give finite numbers", index=i,
+                             key=key)
+    i = int(np.flatnonzero(~(np.abs(a) <= bound).all(axis=1))[0])
+    x = float(a[i][np.argmax(np.abs(a[i]))])
+    raise OutOfBoundsError(f"{key}: state {i + 1}: {what} of {x:.6g} {unit} is beyond any machine's "
+                           f"(|x| <= {bound:g} {unit})", index=i, key=key)
 
 
 def inverse_dynamics(machine: Machine, states: Mapping[str, object] | States, pick_forces=None, *,
@@ -192,7 +198,7 @@ def from_kinematics(machine: Machine, res: ForwardResult, pick_forces=None, *, w
     r1 = np.ascontiguousarray(machine.r1)
     cutting = F is not None or wrench is not None
     if wrench is not None:
-        wrench = checks.real_array(wrench, "wrench", ndim=2, finite=True)
+        wrench = checks.real_array(wrench, "wrench", ndim=2)          # finite: by _within's bound
         if wrench.shape != (n, 6):
             raise InputError(f"wrench has shape {wrench.shape}; give ({n}, 6)", key="wrench")
         _within(wrench[:, :3], MAX_PICKS * MAX_FORCE, "wrench", "a force component", "N")
