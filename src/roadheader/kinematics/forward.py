@@ -19,7 +19,8 @@ rho: ``theta1 = H / rho`` (and likewise for the rates).
 Three backends compute the same quantities: ``"compiled"`` (the numba kernel), ``"numpy"`` (the chain of
 :mod:`~roadheader.kinematics.chain` in NumPy, which also runs in ``np.longdouble``) and ``"paper"`` (the
 paper's own m1..m4, n5..n12 terms, :mod:`~roadheader.kinematics.reference`: an independent derivation, pick
-motion only).
+motion only).  :func:`forward_kinematics` is the 1 kHz path: the compiled kernel on the preallocated buffers of
+:mod:`~roadheader.kinematics.model`, diagnosed by :func:`forward` only when the kernel flags a state.
 """
 
 from __future__ import annotations
@@ -31,15 +32,15 @@ from typing import Literal
 import numpy as np
 
 from .. import checks
-from ..errors import InputError, LimitError, NonFiniteError, OutOfBoundsError, flag_rows, settle
+from ..errors import InputError, LimitError, NonFiniteError, OutOfBoundsError, RoadheaderError, flag_rows, settle
 from ..model.machine import Machine
 from ..model.rotations import wrap_angle
 from . import kernel
 from .chain import HEAD, LinkMotion, link_motion
 from .loop import (
-    SOLVERS, LoopState, Solver, singular_error, singular_ratio, solve_loop, theta2_newton, unreachable_error,
+    SOLVERS, LoopState, Solver, loop_state, singular_error, singular_ratio, theta2_newton, unreachable_error,
 )
-from .model import model_of, unpack_links
+from .model import Data, Model, model_of, unpack_links
 from .reference import pick_motion
 from .results import PickMotion
 
@@ -88,6 +89,16 @@ class States:
 
     values: np.ndarray
     slew_input: str = "theta1"
+
+    def __post_init__(self):
+        v = self.values
+        if not (isinstance(v, np.ndarray) and v.dtype.kind == "f" and v.ndim == 2 and v.shape[0] == len(STATE_ORDER)
+                and v.shape[1] >= 1):
+            what = f"{v.dtype} {v.shape}" if isinstance(v, np.ndarray) else type(v).__name__
+            raise InputError(f"States.values is {what}; need a float array of shape ({len(STATE_ORDER)}, n_states) "
+                             f"with rows {', '.join(STATE_ORDER)} (make_states builds one from columns)", key="states")
+        if self.slew_input not in ("theta1", "H"):
+            raise InputError(f"States.slew_input = {self.slew_input!r}; valid: theta1, H", key="states")
 
     @property
     def n_states(self) -> int:
@@ -295,7 +306,7 @@ def forward(
     if backend == "compiled":
         lp, pm, links = _compiled(machine, s, solver, threads, out, issues)
     else:
-        lp = solve_loop(machine.geometry, s.l_Y, s.l_Y_dot, s.l_Y_ddot, solver=solver, issues=issues)
+        lp = loop_state(machine.geometry, s.l_Y, s.l_Y_dot, s.l_Y_ddot, solver=solver, issues=issues)
         if backend == "numpy":
             links = link_motion(machine.geometry, theta1=s.theta1, omega1=s.omega1, alpha1=s.alpha1,
                                 theta2=lp.theta2, omega2=lp.omega2, alpha2=lp.alpha2, l_S=s.l_S, l_S_dot=s.l_S_dot,
@@ -320,7 +331,8 @@ def _compiled(machine: Machine, s: States, solver: Solver, threads: int, out: Pi
     values = np.ascontiguousarray(s.values, dtype=np.float64)
     theta2 = None
     if solver != "closed-form":
-        theta2 = theta2_newton(g, s.l_Y, issues=issues)  # Newton in NumPy; the rest compiled
+        # Newton in NumPy (in the states' own precision, np.longdouble too); the rest compiled, in float64
+        theta2 = np.ascontiguousarray(theta2_newton(g, s.l_Y, issues=issues), dtype=np.float64)
     if out is None:
         out = PickMotion(np.empty((n, p, 3)), np.empty((n, p, 3)), np.empty((n, p, 3)))
     links = np.empty((n, 6, kernel.LINK_SIZE))
@@ -334,3 +346,31 @@ def _compiled(machine: Machine, s: States, solver: Solver, threads: int, out: Pi
             flag_rows(flags & kernel.UNREACHABLE, lambda i: unreachable_error(c, l_Y, i), issues)
         flag_rows(flags & kernel.SINGULAR, lambda i: singular_error(c, l_Y, i, singular_ratio(g, l_Y[i])), issues)
     return LoopState(*loop), out, unpack_links(links)
+
+
+def forward_kinematics(model: Model, data: Data, threads: int = 1) -> Data:
+    """Loop, links and picks of the states in ``data.states`` into ``data``'s buffers: the 1 kHz path
+    (:mod:`~roadheader.kinematics.model`).
+
+    Nothing is checked in Python on the way in: the kernel itself flags a state that is non-finite, beyond the
+    physical bounds, outside ``[limits]``, unreachable or singular, and only then is the state diagnosed (by
+    :func:`forward`) and the typed error raised.
+
+    Raises the typed row error of the first bad state (see :func:`~roadheader.kinematics.forward.forward`).
+    """
+    if type(data) is not Data or data.model is not model:
+        raise InputError("forward_kinematics needs a Data made by model.create_data()", key="data")
+    if threads == 1:  # the kernel's serial driver on the buffers' own flat views, with no checks in between
+        flagged = kernel.forward_serial(*data._serial)
+    else:
+        geo, states, r1, given, *buffers = data._parallel
+        flagged = kernel.run(geo, states, r1, given, checks.integer(threads, "threads", lo=1), *buffers)
+    if flagged:
+        _diagnose(model, data)
+    return data
+
+
+def _diagnose(model: Model, data: Data) -> None:
+    """Raise the error of the first flagged state (the slow, precise path)."""
+    forward(model.machine, dict(zip(STATE_ORDER, data._serial[1])), backend="numpy")
+    raise RoadheaderError("a state was flagged by the kernel but passes every check; please report this")

@@ -6,16 +6,16 @@
     data.states[:, 0] = q                     # each cycle: 12 values in STATE_ORDER (rad, mm, s)
     rh.forward_kinematics(model, data)        # fills data.position, .velocity, .acceleration, .loop, .links
 
-:func:`forward_kinematics` checks nothing in Python on the way in: the kernel itself flags a state that is
-non-finite, beyond the physical bounds, outside ``[limits]``, unreachable or singular, and only then is the
-state diagnosed (by :func:`~roadheader.kinematics.forward.forward`) and the typed error raised.
+:func:`~roadheader.kinematics.forward.forward_kinematics` (in :mod:`~roadheader.kinematics.forward`, which
+imports this module, never the other way) runs the kernel on these buffers.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ..errors import InputError, RoadheaderError
+from .. import checks
+from ..errors import InputError
 from ..model.machine import Machine
 from ..model.values import cached, frozen
 from . import kernel
@@ -28,7 +28,7 @@ class Model:
     (:func:`~roadheader.kinematics.kernel.pack`), and ``r1`` ``(n_picks, 3)`` float64 C-contiguous.
 
     :func:`model_of` keeps one model per machine object, so the library builds it once however often a
-    machine is evaluated.
+    machine is evaluated.  Its attributes cannot be replaced (the kernel trusts their shapes).
     """
 
     __slots__ = ("machine", "geo", "r1", "r1_flat", "state_range")
@@ -39,10 +39,11 @@ class Model:
         lim = machine.limits
         limits = np.array([lim.l_Y or (-np.inf, np.inf), lim.l_S or (-np.inf, np.inf),
                            lim.slew_angle(machine.geometry.pinion_radius) or (-np.inf, np.inf)], dtype=float)
-        self.machine = machine
-        self.geo = frozen(kernel.pack(machine.geometry, limits))
-        self.r1 = frozen(machine.r1)
-        self.r1_flat = self.r1.reshape(-1)
+        put = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 -- read-only: set once, here
+        put("machine", machine)
+        put("geo", frozen(kernel.pack(machine.geometry, limits)))
+        put("r1", frozen(machine.r1))
+        put("r1_flat", self.r1.reshape(-1))
         # Per state row (STATE_ORDER), the values that pass every check: the physical bounds and [limits].
         # Two versions: the slew given as theta1, and as H (whose bounds are the length's, over rho).
         lo, hi = -kernel.STATE_BOUNDS.copy(), kernel.STATE_BOUNDS.copy()
@@ -51,8 +52,14 @@ class Model:
         rack_lo, rack_hi = lo.copy(), hi.copy()
         rack_lo[:3] = np.maximum(lo[:3], -kernel.STATE_BOUNDS[3:6] / machine.geometry.pinion_radius)
         rack_hi[:3] = np.minimum(hi[:3], kernel.STATE_BOUNDS[3:6] / machine.geometry.pinion_radius)
-        self.state_range = {"theta1": (frozen(lo[:, None]), frozen(hi[:, None])),
-                            "H": (frozen(rack_lo[:, None]), frozen(rack_hi[:, None]))}
+        put("state_range", {"theta1": (frozen(lo[:, None]), frozen(hi[:, None])),
+                            "H": (frozen(rack_lo[:, None]), frozen(rack_hi[:, None]))})
+
+    def __setattr__(self, name, value=None):
+        raise InputError(f"Model.{name} cannot be set: a model is fixed when it is made from its machine "
+                         "(make another with rh.Model(machine))", key=name)
+
+    __delattr__ = __setattr__
 
     @property
     def n_picks(self) -> int:
@@ -72,28 +79,45 @@ class Data:
     """Buffers for n states of one :class:`Model` (float64, C-contiguous, reused call after call).
 
     ``states`` ``(12, n)`` in :data:`~roadheader.kinematics.forward.STATE_ORDER` (write the inputs here);
-    after :func:`forward_kinematics`: ``position``, ``velocity``, ``acceleration`` ``(n, n_picks, 3)``
-    (inertial, mm, mm/s, mm/s^2), ``links`` ``(n, 6, 24)`` (packed, see :mod:`~roadheader.kinematics.kernel`;
-    :attr:`link_motion` views it), ``loop`` ``(9, n)`` and ``flags`` ``(n,)``.
+    after :func:`~roadheader.kinematics.forward.forward_kinematics`: ``position``, ``velocity``,
+    ``acceleration`` ``(n, n_picks, 3)`` (inertial, mm, mm/s, mm/s^2), ``links`` ``(n, 6, 24)`` (packed, see
+    :mod:`~roadheader.kinematics.kernel`; :attr:`link_motion` views it), ``loop`` ``(9, n)`` and ``flags``
+    ``(n,)``.
+
+    The buffers' shapes and dtypes are fixed here: write into them (``data.states[:, 0] = q``); assigning an
+    attribute is an :class:`InputError`.  The kernel reads and writes its own views of the same memory, made
+    here, so even an array reshaped in place (``data.states.shape = ...``) cannot make it run out of bounds.
     """
 
     __slots__ = ("model", "n_states", "states", "position", "velocity", "acceleration", "links", "loop", "flags",
-                 "flat_picks")
+                 "_serial", "_parallel")
 
     def __init__(self, model: Model, n_states: int = 1):
-        from .. import checks
-
         if not isinstance(model, Model):
             raise InputError(f"Data needs a Model, got {type(model).__name__}", key="model")
         n = checks.integer(n_states, "n_states", lo=1, hi=1 << 31)
         p = model.n_picks
-        self.model, self.n_states = model, n
-        self.states = np.zeros((12, n))
-        self.position, self.velocity, self.acceleration = (np.empty((n, p, 3)) for _ in range(3))
-        self.links = np.empty((n, 6, kernel.LINK_SIZE))
-        self.loop = np.empty((kernel.LOOP_ROWS, n))
-        self.flags = np.empty(n, dtype=np.int8)
-        self.flat_picks = tuple(a.reshape(-1) for a in (self.position, self.velocity, self.acceleration))
+        put = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 -- read-only: set once, here
+        put("model", model)
+        put("n_states", n)
+        buffers = {"states": np.zeros((12, n)), "position": np.empty((n, p, 3)), "velocity": np.empty((n, p, 3)),
+                   "acceleration": np.empty((n, p, 3)), "links": np.empty((n, 6, kernel.LINK_SIZE)),
+                   "loop": np.empty((kernel.LOOP_ROWS, n)), "flags": np.empty(n, dtype=np.int8)}
+        for k, v in buffers.items():
+            put(k, v)
+        # The kernel's arguments: views of the buffers (and of the model's arrays) that only this object holds.
+        geo, states, r1 = model.geo.view(), buffers["states"].view(), model.r1.view()
+        links, loop, flags = (buffers[k].view() for k in ("links", "loop", "flags"))
+        picks = tuple(buffers[k].view() for k in ("position", "velocity", "acceleration"))
+        put("_serial", (geo, states, r1.reshape(-1), states[0], False, links,
+                        *(a.reshape(-1) for a in picks), loop, flags))
+        put("_parallel", (geo, states, r1, None, links, *picks, loop, flags))
+
+    def __setattr__(self, name, value=None):
+        raise InputError(f"Data.{name} cannot be set: its buffers are fixed by model.create_data(); write into "
+                         f"them instead (data.states[:, i] = ...)", key=name)
+
+    __delattr__ = __setattr__
 
     @property
     def picks(self) -> PickMotion:
@@ -107,29 +131,3 @@ class Data:
 def unpack_links(links: np.ndarray) -> LinkMotion:
     """Views of a packed ``(n, 6, 24)`` link array as a :class:`~roadheader.kinematics.chain.LinkMotion`."""
     return LinkMotion.unpack(links)
-
-
-def forward_kinematics(model: Model, data: Data, threads: int = 1) -> Data:
-    """Loop, links and picks of the states in ``data.states`` into ``data``'s buffers (module docstring).
-
-    Raises the typed row error of the first bad state (see :func:`~roadheader.kinematics.forward.forward`).
-    """
-    if type(data) is not Data or data.model is not model:
-        raise InputError("forward_kinematics needs a Data made by model.create_data()", key="data")
-    if threads == 1:  # the kernel's serial driver on the buffers' flat views, with no checks in between
-        flagged = kernel.forward_serial(model.geo, data.states, model.r1_flat, data.states[0], False, data.links,
-                                        *data.flat_picks, data.loop, data.flags)
-    else:
-        flagged = kernel.run(model.geo, data.states, model.r1, None, threads, data.links, data.position, data.velocity,
-                             data.acceleration, data.loop, data.flags)
-    if flagged:
-        _diagnose(model, data)
-    return data
-
-
-def _diagnose(model: Model, data: Data) -> None:
-    """Raise the error of the first flagged state (the slow, precise path)."""
-    from .forward import STATE_ORDER, forward
-
-    forward(model.machine, dict(zip(STATE_ORDER, data.states)), backend="numpy")
-    raise RoadheaderError("a state was flagged by the kernel but passes every check; please report this")
