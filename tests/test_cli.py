@@ -347,6 +347,38 @@ def test_machine_show_picks_csv_and_figures(capsys, tmp_path):
     assert header == ["pick", "r1_x", "r1_y", "r1_z", "radius", "angle", "axis_x", "axis_y", "axis_z", "tip_angle"]
     assert len(rows) == 72 and rows[0][0] == "L1-P01-right" and rows[-1][0] == "L3-P12-left"
     assert listing(tmp_path / "fig") == ["head_3d.png", "head_layout.png"]
+    # It says what it wrote, after the description.
+    assert out.splitlines()[-2:] == [
+        f"wrote {tmp_path / 'p.csv'}: 72 picks (name, r1, radius, angle, axis, tip angle)",
+        f"wrote 2 files into {tmp_path / 'fig'}: head_layout.png, head_3d.png"]
+
+
+def test_every_command_says_what_it_wrote(capsys, tmp_path):
+    """fk and ik name the file, its rows and its size; a command that writes nothing prints no 'wrote'."""
+    states = write_states(tmp_path, "H,l_Y,l_S\n0,2100,1538\n10,2110,1540\n")
+    code, out, err = run(capsys, "fk", "-m", "transverse-72", "--states", str(states), "--out", str(tmp_path / "o.csv"))
+    assert code == 0, err
+    size = (tmp_path / "o.csv").stat().st_size
+    assert out == f"wrote {tmp_path / 'o.csv'}: 144 rows (2 states x 72 pick(s)), {size / 1e3:.3g} kB\n"
+    targets = write_states(tmp_path, "x,y,z\n4300,1800,-900\n", name="targets.csv")
+    code, out, err = run(capsys, "ik", "-m", "transverse-72", "--targets", str(targets), "--out", str(tmp_path / "i.csv"))
+    assert code == 0, err
+    assert out.startswith(f"wrote {tmp_path / 'i.csv'}: 1 rows of actuator states (fk input), ") and out.endswith(" B\n")
+    code, out, _ = run(capsys, "machine", "show")
+    assert code == 0 and "wrote" not in out
+
+
+def test_help_texts_state_what_the_commands_do(capsys):
+    """plan's help describes the planner as it is, and the defaults the help states are the code's."""
+    from roadheader.cutting.surface import DEFAULT_RESOLUTION
+    from roadheader.runs.plan import PARQUET_ABOVE_ROWS
+
+    code, out, _ = run(capsys, "plan", "--help")
+    text = " ".join(out.split())
+    assert code == 0 and "S-shaped" not in text and "no over-cut" in text and "TOPP-RA" in text
+    assert f"more than {PARQUET_ABOVE_ROWS:,} rows".replace(",", " ") in text
+    code, out, _ = run(capsys, "loads", "--help")
+    assert f"[default: {DEFAULT_RESOLUTION:g}]" in " ".join(out.split())
 
 
 # ---------------------------------------------------------------- ik, coverage, plan
@@ -387,11 +419,18 @@ def test_coverage_and_plan_commands(capsys, tmp_path):
     assert "reaches 100.000%" in out and "beyond the line (reach, not cut" in out and "over-cut" in out
     assert "over-cuts" not in out                   # reach beyond the line is not an over-cut
     assert listing(tmp_path / "c") == ["coverage.csv", "coverage_face.png", "coverage_side.png"]
+    lines = out.splitlines()
+    assert lines[0].startswith("coverage of rect-4.5x3.5 (preset rect-4.5x3.5) by transverse-72")  # a header first
+    assert lines[-1] == f"  wrote 3 files into {tmp_path / 'c'}: coverage_face.png, coverage_side.png, coverage.csv"
     code, out, err = run(capsys, "plan", "-m", "transverse-72", "--section", "rect-4.5x3.5", "--out", str(tmp_path / "p"))
     assert code == 0, err
     assert "cutting time" in out and "plain S-sweep" in out and "over-cut 0.0000 m^2" in out
-    names = {p.name for p in (tmp_path / "p").iterdir()}
-    assert {"setpoints.csv", "waypoints.csv", "results.csv", "plan_face.png", "coverage.csv"} <= names
+    names = listing(tmp_path / "p")
+    # A run this large (6 500 states x 72 picks) is Parquet by default, and says so with its size.
+    assert {"setpoints.csv", "waypoints.csv", "results.parquet", "plan_face.png", "coverage.csv"} <= set(names)
+    wrote = out.splitlines()[-1]
+    assert wrote.startswith(f"  wrote {len(names)} files into {tmp_path / 'p'}: setpoints.csv, ") and \
+        "results.parquet" in wrote and " MB (Parquet: more than 100 000 rows; --format csv for CSV)" in wrote
     assert run(capsys, "fk", "-m", "transverse-72", "--states", str(tmp_path / "p" / "setpoints.csv"),
                "--out", str(tmp_path / "fk.parquet"))[0] == 0
     code, _, err = run(capsys, "plan", "-m", "paper-2016", "--section", "rect-4.5x3.5", "--out", str(tmp_path / "q"))

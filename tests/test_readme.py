@@ -3,6 +3,7 @@ scratch directory.  Not run here: the installs (the suite runs inside one), the 
 benchmarks (tests/test_benchmarks.py runs each in its short mode) and the commands that need a running Dask
 cluster (tests/test_sweep.py starts one and runs the same study through it)."""
 
+import csv
 import re
 import shlex
 import subprocess
@@ -51,3 +52,27 @@ def test_shell_examples_in_order(tmp_path):
             pytest.fail(f"README command not understood: {line}")
         done = subprocess.run(argv, cwd=tmp_path, capture_output=True, text=True, timeout=600)
         assert done.returncode == 0, f"{line}\n{done.stderr}"
+
+
+def test_the_near_miss_sentence_is_what_fk_does(tmp_path):
+    """The README's State CSV section: a near miss of an absent state is an error naming the state; beside the
+    state itself it is carried through with a warning."""
+    text = " ".join(README.read_text(encoding="utf-8").split())
+    assert ("A column whose name is a near miss of an absent state name (`l_y_dot` without `l_Y_dot`) is an error "
+            "that names the state it resembles") in text
+    assert "beside the state column itself it is carried through with a warning" in text
+
+    def fk(header, row):
+        states = tmp_path / "in.csv"
+        states.write_text(f"{header}\n{row}\n")
+        return subprocess.run([sys.executable, "-m", "roadheader", "fk", "-m", "paper-2016", "--states", str(states),
+                               "--out", str(tmp_path / "o.csv")], capture_output=True, text=True, timeout=300)
+
+    done = fk("H,l_Y,l_S,l_y_dot", "0,2100,1538,+5")
+    assert done.returncode == 2 and not (tmp_path / "o.csv").exists()
+    assert done.stderr.startswith("error: ") and "'l_y_dot' looks like a misspelling of 'l_Y_dot'" in done.stderr
+    done = fk("H,l_Y,l_S,l_Y_dot,l_y_dot", "0,2100,1538,5,+5")
+    assert done.returncode == 0 and "warning:" in done.stderr and "'l_y_dot'" in done.stderr
+    with open(tmp_path / "o.csv", newline="") as f:
+        header, first = list(csv.reader(f))[:2]
+    assert first[header.index("l_y_dot")] == "+5"      # carried through verbatim

@@ -6,16 +6,12 @@ import contextlib
 import math
 import os
 import sys
-from pathlib import Path
 
 import click
 
 from .. import __version__
-from ..errors import RoadheaderError, RowError, one_line
 
 PRESET = "paper-2016"
-#: Runs with more rows than this show a progress bar.
-PROGRESS_MIN_ROWS = 2_000_000
 
 
 class FiniteFloat(click.ParamType):
@@ -36,24 +32,18 @@ class FiniteFloat(click.ParamType):
         return x
 
 
+def one_line(text: str) -> str:
+    from ..errors import one_line as escaped  # errors loads NumPy: not before a command needs it (--help does not)
+
+    return escaped(text)
+
+
 def warn(message: str) -> None:
     click.echo(f"warning: {one_line(message)}", err=True)
 
 
 def echo(line: str) -> None:
     click.echo(line)
-
-
-def in_row(exc: RowError, path: Path) -> RowError:
-    """The row-level error located in the CSV it came from (rows from 1 after the header, and the line)."""
-    return exc.relocated(f"{path}: row {exc.index + 1} (line {exc.index + 2}): ", exc.index)
-
-
-def warn_bad_rows(path: Path, bad, issues, what: str) -> None:
-    """With --keep-going: count the bad rows and show the first one's error."""
-    if bad.any():
-        first = min((err for _, err in issues), key=lambda err: err.index)
-        warn(f"{path}: {int(bad.sum())} of {len(bad)} {what} (first: row {first.index + 1}: {first})")
 
 
 @contextlib.contextmanager
@@ -77,14 +67,16 @@ def progress(n: int, label: str, show: bool):
             bars[0].__exit__(None, None, None)
 
 
-def threads_used(requested: int) -> int:
-    """The threads the kernel uses for ``--threads N``, with a warning when fewer than asked."""
-    from ..runs.simulate import effective_threads
+def perform(job, request) -> None:
+    """Run ``job`` on ``request`` (:func:`roadheader.runs.job.execute`, with the progress bar) and print what it
+    says: its lines on stdout, its warnings on stderr."""
+    from ..runs.job import execute
 
-    used = effective_threads(requested)
-    if used < requested:
-        warn(f"--threads {requested}: this machine gives the kernel {used} thread(s); using {used}")
-    return used
+    outcome = execute(job, request, progress)
+    for line in outcome.lines:
+        echo(line)
+    for message in outcome.warnings:
+        warn(message)
 
 
 machine_option = click.option("--machine", "-m", "machine_spec", default=PRESET, show_default=True,
@@ -132,11 +124,15 @@ def run(argv: list[str] | None = None) -> int:
     except click.Abort:
         click.echo("error: interrupted", err=True)
         return 130
-    except RoadheaderError as exc:
-        click.echo(f"error: {one_line(str(exc))}", err=True)
-        return 2
     except OSError as exc:
         where = f"{exc.filename}: " if exc.filename else ""
         click.echo(f"error: {one_line(where + (exc.strerror or str(exc)))}", err=True)
+        return 2
+    except Exception as exc:
+        from ..errors import RoadheaderError
+
+        if not isinstance(exc, RoadheaderError):
+            raise
+        click.echo(f"error: {one_line(str(exc))}", err=True)
         return 2
     return status if isinstance(status, int) else 0

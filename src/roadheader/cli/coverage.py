@@ -6,9 +6,7 @@ from pathlib import Path
 
 import click
 
-from ..io.loaders import load_machine, load_section
-from ..io.staging import Outputs
-from .app import cli, echo
+from .app import cli, perform
 
 
 @cli.command("coverage")
@@ -17,11 +15,6 @@ from .app import cli, echo
 @click.option("--out", "-o", "out_dir", required=True, type=click.Path(path_type=Path), help="Directory for figures.")
 def coverage_cmd(machine_spec: str, section_spec: str, out_dir: Path) -> None:
     """What the machine can cut of a design section from where it stands: face and side views, areas."""
-    from ..runs.coverage import coverage_job, coverage_lines
+    from ..runs.coverage import CoverageRequest, coverage_job
 
-    machine, section = load_machine(machine_spec), load_section(section_spec)
-    with Outputs() as out:
-        cov = coverage_job(out.directory(out_dir), machine, section)
-    for line in coverage_lines(cov):
-        echo(line)
-    echo(f"  wrote {out_dir / 'coverage_face.png'}, coverage_side.png, coverage.csv")
+    perform(coverage_job, CoverageRequest(machine=machine_spec, section=section_spec, out=out_dir))

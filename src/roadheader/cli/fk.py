@@ -6,11 +6,7 @@ from pathlib import Path
 
 import click
 
-from ..io.loaders import load_machine
-from ..io.staging import Outputs
-from ..io.tables import output_format, read_table_csv
-from ..kinematics.forward import STATE_NAMES
-from .app import cli, solver_option, speed_option, threads_option, threads_used, warn
+from .app import cli, perform, solver_option, speed_option, threads_option
 
 
 @cli.command("fk")
@@ -31,18 +27,7 @@ from .app import cli, solver_option, speed_option, threads_option, threads_used,
 def fk_cmd(machine_spec: str, states_path: Path, out_path: Path, fmt: str | None, keep_going: bool,
            from_results: bool, solver: str, threads: int, with_speed: bool) -> None:
     """Forward kinematics of logged or planned actuator states: one output row per (state, pick)."""
-    from ..runs.fk import check_not_results, fk_job, from_results as results_states
+    from ..runs.fk import FkRequest, fk_job
 
-    fmt = output_format(out_path, fmt)
-    machine = load_machine(machine_spec)
-    table = read_table_csv(states_path, required=(), numeric=STATE_NAMES, what="actuator states")
-    table = results_states(table) if from_results else table
-    check_not_results(table)
-    for w in table.warnings:
-        warn(w)
-    with Outputs() as out:
-        report = fk_job(out_path, out.file(out_path), machine, table, fmt, keep_going, solver, threads_used(threads),
-                        with_speed)
-    if report.bad.any():
-        warn(f"{states_path}: {int(report.bad.sum())} of {report.n_states} rows had errors; their dependent "
-             f"columns are NaN (first: {report.first_error or 'a result overflowed'})")
+    perform(fk_job, FkRequest(machine=machine_spec, states=states_path, out=out_path, fmt=fmt, keep_going=keep_going,
+                              from_results=from_results, solver=solver, threads=threads, with_speed=with_speed))

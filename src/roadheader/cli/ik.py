@@ -6,10 +6,7 @@ from pathlib import Path
 
 import click
 
-from ..io.loaders import load_machine
-from ..io.staging import Outputs
-from ..io.tables import output_format, read_table_csv
-from .app import cli, warn, warn_bad_rows
+from .app import cli, perform
 
 
 @cli.command("ik")
@@ -23,19 +20,7 @@ from .app import cli, warn, warn_bad_rows
 def ik_cmd(machine_spec: str, targets_path: Path, out_path: Path, pick: str | None, theta3: float,
            keep_going: bool) -> None:
     """Inverse kinematics: actuator strokes (and rates) for target points; the output is fk's input."""
-    from ..kinematics.inverse import pick_point
-    from ..runs.ik import TARGET_NAMES, cond_warning, ik_job
+    from ..runs.ik import IkRequest, ik_job
 
-    output_format(out_path, None)
-    machine = load_machine(machine_spec)
-    table = read_table_csv(targets_path, required=("x", "y", "z"), numeric=TARGET_NAMES,
-                           what="target points x, y, z (mm)")
-    for w in table.warnings:
-        warn(w)
-    point = pick_point(machine, pick, theta3) if pick is not None else None
-    with Outputs() as out:
-        res = ik_job(out_path, out.file(out_path), machine, table, point, keep_going)
-    warn_bad_rows(targets_path, res.bad, res.issues, "targets are unreachable; their rows are NaN")
-    message = cond_warning(res, targets_path)
-    if message:
-        warn(message)
+    perform(ik_job, IkRequest(machine=machine_spec, targets=targets_path, out=out_path, pick=pick, theta3=theta3,
+                              keep_going=keep_going))

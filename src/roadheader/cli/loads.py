@@ -6,14 +6,7 @@ from pathlib import Path
 
 import click
 
-from ..io.loaders import load_machine, load_rock, load_scenario
-from ..io.staging import Outputs
-from ..io.tables import read_table_csv
-from ..kinematics.forward import STATE_NAMES
-from .app import (
-    PROGRESS_MIN_ROWS, FiniteFloat, cli, echo, format_option, progress, solver_option, threads_option, threads_used,
-    warn,
-)
+from .app import FiniteFloat, cli, format_option, perform, solver_option, threads_option
 
 resolution_option = click.option("--resolution", type=FiniteFloat(positive=True), default=None,
                                  help="Cell size of the rock grid, mm [default: 2.5].")
@@ -39,32 +32,8 @@ def loads_cmd(machine_spec: str, scenario_spec: str | None, states_path: Path | 
     The machine runs through the scenario (or the logged states, in the order of their t) against the rock,
     whose face is the rock file's [face] x; the rock surface is updated by every pick at every state.
     """
-    from ..cutting.surface import DEFAULT_RESOLUTION
-    from ..runs.loads import loads_lines, table_inputs, table_states, write_loads
+    from ..runs.loads import LoadsRequest, loads_job
 
-    if (scenario_spec is None) == (states_path is None):
-        raise click.UsageError("give one of --scenario or --states")
-    machine, rock = load_machine(machine_spec), load_rock(rock_spec)
-    if states_path is not None:
-        table = read_table_csv(states_path, required=("t",), numeric=STATE_NAMES + ("t",), what="actuator states")
-        for w in table.warnings:
-            warn(w)
-        states, inputs, name = table_states(table), table_inputs(table, fmt), str(states_path)
-    else:
-        states, inputs = load_scenario(scenario_spec), None
-        name = states.source
-    n = states.n_states if inputs is None else table.n_rows
-    with Outputs() as out:
-        tmp = out.directory(out_dir)
-        with progress(n, "cutting", show=n * machine.n_picks > PROGRESS_MIN_ROWS) as bar:
-            report = write_loads(tmp, machine, states, rock, fmt, resolution=resolution or DEFAULT_RESOLUTION,
-                                 inputs=inputs, name=name, figures=figures, threads=threads_used(threads),
-                                 solver=solver, progress=bar)
-    echo(f"machine {machine.name} ({machine.source}); states {name}")
-    for line in loads_lines(report):
-        echo(line)
-    echo(f"  wrote {len(report.files)} files into {out_dir}: " + ", ".join(report.files))
-    for w in report.summary.warnings:
-        warn(w)
-    for note in rock.notes:
-        echo(f"note: {note}")
+    perform(loads_job, LoadsRequest(machine=machine_spec, rock=rock_spec, out=out_dir, scenario=scenario_spec,
+                                    states=states_path, fmt=fmt, resolution=resolution, figures=figures,
+                                    solver=solver, threads=threads))

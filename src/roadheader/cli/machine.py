@@ -6,9 +6,7 @@ from pathlib import Path
 
 import click
 
-from ..io.loaders import load_machine
-from ..io.staging import Outputs
-from .app import PRESET, cli, echo
+from .app import PRESET, cli, perform
 
 
 @cli.group("machine")
@@ -23,11 +21,6 @@ def machine_group() -> None:
               help="Write the head layout (unrolled) and the head in 3-D as PNGs into this directory.")
 def machine_show(machine_spec: str, picks_csv: Path | None, figures_dir: Path | None) -> None:
     """Print a machine's geometry, reachable l_Y interval and theta2 range, branch, limits, picks and assumptions."""
-    from ..runs.machine import describe_machine, machine_outputs
+    from ..runs.machine import MachineShowRequest, machine_show_job
 
-    machine = load_machine(machine_spec)
-    text = describe_machine(machine)
-    with Outputs() as out:  # the pick table and the figures are written together, or neither
-        machine_outputs(machine, picks_csv, out.file(picks_csv) if picks_csv else None,
-                        out.directory(figures_dir) if figures_dir else None)
-    echo(text)
+    perform(machine_show_job, MachineShowRequest(machine=machine_spec, picks_csv=picks_csv, figures=figures_dir))

@@ -6,9 +6,7 @@ from pathlib import Path
 
 import click
 
-from ..io.loaders import load_machine, load_section
-from ..io.staging import Outputs
-from .app import cli, echo, format_option, threads_option, threads_used
+from .app import cli, perform, threads_option
 
 
 @cli.command("plan")
@@ -16,16 +14,13 @@ from .app import cli, echo, format_option, threads_option, threads_used
 @click.option("--section", "section_spec", required=True, help="Section TOML file or preset; its [plan] sets options.")
 @click.option("--out", "-o", "out_dir", required=True, type=click.Path(path_type=Path),
               help="Directory for setpoints.csv, waypoints.csv, the simulated results and the figures.")
-@format_option
+@click.option("--format", "fmt", type=click.Choice(("auto", "csv", "parquet")), default="auto", show_default=True,
+              help="Format of results: auto is Parquet for runs of more than 100 000 rows (states x picks), else CSV.")
 @threads_option
 def plan_cmd(machine_spec: str, section_spec: str, out_dir: Path, fmt: str, threads: int) -> None:
-    """Plan the S-shaped sweep that cuts a section, write fk-compatible setpoints, simulate them, report coverage."""
-    from ..runs.plan import plan_job, plan_lines
+    """Plan the cut of a section with no over-cut: horizontal passes joined along the section's edge, then a
+    contour finish along the edge they left, every move timed within the actuators' rate and acceleration
+    limits (time-optimal, TOPP-RA); write fk-compatible setpoints, simulate them, report the areas cut."""
+    from ..runs.plan import PlanRequest, plan_job
 
-    machine, section = load_machine(machine_spec), load_section(section_spec)
-    with Outputs() as out:
-        report = plan_job(out.directory(out_dir), machine, section, fmt, threads_used(threads))
-    for line in plan_lines(report, section, machine):
-        echo(line)
-    echo(f"  wrote {out_dir}/setpoints.csv (fk input), waypoints.csv, results.{fmt}, pick_extremes.csv, "
-         f"coverage.csv, plan_face.png, plan_motion.png")
+    perform(plan_job, PlanRequest(machine=machine_spec, section=section_spec, out=out_dir, fmt=fmt, threads=threads))

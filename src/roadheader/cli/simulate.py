@@ -6,11 +6,8 @@ from pathlib import Path
 
 import click
 
-from ..io.loaders import load_machine, load_rock, load_scenario
-from ..io.staging import Outputs
 from .app import (
-    PRESET, PROGRESS_MIN_ROWS, FiniteFloat, cli, echo, format_option, machine_option, progress, solver_option,
-    speed_option, threads_option, threads_used, warn,
+    PRESET, FiniteFloat, cli, format_option, machine_option, perform, solver_option, speed_option, threads_option,
 )
 
 
@@ -35,38 +32,8 @@ def simulate_cmd(machine_spec: str, scenario_spec: str, out_dir: Path, fmt: str,
                  with_view: bool, rock_spec: str | None, with_dynamics: bool, solver: str, threads: int,
                  with_speed: bool) -> None:
     """Run a scenario: DIR/results.csv (or .parquet), DIR/pick_extremes.csv and figures after the paper's Figs. 4-7."""
-    from ..runs.simulate import note_lines, run_lines, write_run
+    from ..runs.simulate import SimulateRequest, simulate_job
 
-    machine, scenario = load_machine(machine_spec), load_scenario(scenario_spec)
-    rock = load_rock(rock_spec) if rock_spec is not None else None
-    if dt is not None:
-        scenario = scenario.replace(dt=dt)
-    threads = threads_used(threads)
-    extra = ("speed",) if with_speed else ()
-    n = scenario.n_states
-    lines = []
-    costs = None
-    with Outputs() as out:
-        tmp = out.directory(out_dir)
-        with progress(n, "simulating", show=n * machine.n_picks > PROGRESS_MIN_ROWS) as bar:
-            report = write_run(tmp, machine, scenario, fmt, solver, threads, extra, figures, bar)
-        lines += run_lines(report)
-        if rock is not None or with_dynamics:
-            from ..runs.dynamics import write_costs
-
-            costs = write_costs(tmp, machine, scenario, rock, with_dynamics, fmt, figures=figures, threads=threads,
-                                solver=solver)
-            lines += costs.lines
-            report.files += costs.files
-        if with_view:
-            from ..runs.view import scenario_page
-
-            (tmp / "view.html").write_text(scenario_page(machine, scenario, None), encoding="utf-8")
-            report.files.append("view.html")
-    for line in lines:
-        echo(line)
-    echo(f"  wrote {len(report.files)} files into {out_dir}: " + ", ".join(report.files))
-    for w in costs.warnings if costs is not None else ():
-        warn(w)
-    for line in note_lines(machine, scenario):
-        echo(line)
+    perform(simulate_job, SimulateRequest(
+        machine=machine_spec, scenario=scenario_spec, out=out_dir, fmt=fmt, dt=dt, figures=figures, view=with_view,
+        rock=rock_spec, dynamics=with_dynamics, solver=solver, threads=threads, with_speed=with_speed))

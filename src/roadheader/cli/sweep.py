@@ -7,7 +7,6 @@ from pathlib import Path
 
 import click
 
-from ..io.loaders import load_study
 from .app import cli, echo, warn
 
 
@@ -30,6 +29,7 @@ def sweep_cmd(study_spec: str, out_dir: Path, workers: int | None, scheduler: st
 
     Without --scheduler/--scheduler-file (or DASK_SCHEDULER_ADDRESS) the study runs on a local Dask cluster.
     """
+    from ..io.loaders import load_study
     from ..runs.sweep import failure_warning, sweep_job, sweep_lines
 
     study = load_study(study_spec)

@@ -6,10 +6,7 @@ from pathlib import Path
 
 import click
 
-from ..errors import InputError
-from ..io.loaders import load_machine, load_scenario
-from ..io.staging import Outputs
-from .app import PRESET, cli, echo, machine_option
+from .app import PRESET, cli, machine_option, perform
 
 
 @cli.command("view")
@@ -22,17 +19,7 @@ from .app import PRESET, cli, echo, machine_option
 def view_cmd(machine_spec: str, scenario_spec: str | None, results_path: Path | None, section_spec: str | None,
              out_path: Path) -> None:
     """Write one self-contained HTML page (works offline) with the machine in 3-D, animated through a run."""
-    from ..runs.view import results_page, scenario_page
+    from ..runs.view import ViewRequest, view_job
 
-    if out_path.suffix.lower() not in (".html", ".htm"):
-        raise InputError(f"{out_path}: the view is an HTML page; give a file name ending in .html")
-    if scenario_spec is not None and results_path is not None:
-        raise InputError("give --scenario or --results, not both")
-    machine = load_machine(machine_spec)
-    if results_path is not None:
-        page = results_page(machine, results_path, section_spec)
-    else:
-        page = scenario_page(machine, load_scenario(scenario_spec or PRESET), section_spec)
-    with Outputs() as out:
-        out.file(out_path).write_text(page, encoding="utf-8")
-    echo(f"wrote {out_path} ({len(page.encode('utf-8')) / 1e6:.1f} MB); open it in a browser, no network needed")
+    perform(view_job, ViewRequest(machine=machine_spec, out=out_path, scenario=scenario_spec, results=results_path,
+                                  section=section_spec, default_scenario=PRESET))

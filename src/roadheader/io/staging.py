@@ -18,7 +18,6 @@ import json
 import os
 import shutil
 import tempfile
-from collections.abc import Iterator
 from pathlib import Path
 
 from ..errors import InputError, RoadheaderError
@@ -169,16 +168,3 @@ def _commit_directory(tmp: Path, dest: Path) -> None:
                 shutil.rmtree(stale) if stale.is_dir() and not stale.is_symlink() else stale.unlink()
     manifest.write_text(json.dumps({"files": written}, indent=1) + "\n", encoding="utf-8")
 
-
-@contextlib.contextmanager
-def staged_file(path: str | Path) -> Iterator[Path]:
-    """One output file: a temporary path beside ``path`` that replaces it on success."""
-    with Outputs() as out:
-        yield out.file(path)
-
-
-@contextlib.contextmanager
-def staged_directory(path: str | Path) -> Iterator[Path]:
-    """One output directory: a temporary directory whose files are moved into ``path`` on success."""
-    with Outputs() as out:
-        yield out.directory(path)

@@ -173,8 +173,10 @@ def cylinder_angle(geom: Geometry, theta2) -> np.ndarray:
     return wrap_angle(np.arctan2(cyl[..., 1], cyl[..., 0]))
 
 
-#: Samples of the reachable l_Y interval when searching theta4's extremes (then refined by bounded search).
+#: Samples of the reachable l_Y interval when searching theta4's extremes, and the times the scan is repeated
+#: on the two samples around the best one (each pass narrows the bracket 1000-fold: 4 passes reach 1e-12 of it).
 THETA4_SCAN = 2001
+THETA4_PASSES = 4
 
 
 def stroke_range(geom: Geometry) -> dict[str, tuple[float, float]]:
@@ -182,25 +184,24 @@ def stroke_range(geom: Geometry) -> dict[str, tuple[float, float]]:
 
     theta2 is monotone in l_Y, so its range is its values at the two (singular) ends; theta4 is not (the
     cylinder turns one way, then back: at both ends it is in line with the boom pivot), so its extremes are
-    found by a scan of the interval refined by a bounded scalar search.
+    found by a scan of the interval, repeated on the bracket around the best sample (NumPy only: no SciPy
+    import, which would be most of ``machine show``'s time).
     """
-    from scipy.optimize import minimize_scalar
-
     lo, hi = reachable_interval(geom)
     theta2 = theta2_closed_form(geom, np.array([lo, hi]))
 
     def theta4(l_Y):
         return cylinder_angle(geom, theta2_closed_form(geom, l_Y))
 
-    grid = np.linspace(lo, hi, THETA4_SCAN)
-    values = theta4(grid)
     extremes = []
     for sign in (1.0, -1.0):
-        k = int(np.argmin(sign * values))
-        a, b = grid[max(k - 1, 0)], grid[min(k + 1, grid.size - 1)]
-        best = minimize_scalar(lambda x: sign * float(theta4(np.array([x]))[0]), bounds=(a, b), method="bounded",
-                               options={"xatol": 1e-10 * (hi - lo)})
-        extremes.append(min(sign * values[k], best.fun) * sign)
+        a, b = lo, hi
+        for _ in range(THETA4_PASSES):
+            grid = np.linspace(a, b, THETA4_SCAN)  # an odd count: the best sample is the next grid's midpoint
+            values = sign * theta4(grid)
+            k = int(np.argmin(values))
+            a, b = grid[max(k - 1, 0)], grid[min(k + 1, grid.size - 1)]
+        extremes.append(sign * float(values[k]))
     return {"l_Y": (lo, hi), "theta2": tuple(theta2.tolist()), "theta4": (extremes[0], extremes[1])}
 
 

@@ -2,16 +2,43 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
+from ..io.loaders import load_machine, load_section
+from ..io.staging import Outputs
 from ..planning.fit import Fit, achievable, achievable_free_sleeve
 from ..planning.section import Section
 from ..planning.workspace import Coverage, envelope, head_centre_reach, plan_sleeve, section_floor, side_view
 from ..io.tables import write_table
 from ..model.machine import Machine
+from .job import Outcome, Progress
+
+#: What ``coverage`` writes into its directory.
+COVERAGE_FILES = ("coverage_face.png", "coverage_side.png", "coverage.csv")
 
 
-def coverage_job(tmp: Path, machine: Machine, section: Section) -> Coverage:
+@dataclass(frozen=True)
+class CoverageRequest:
+    """``roadheader coverage``: the machine and the section (files or presets), and the output directory."""
+
+    machine: str
+    section: str
+    out: Path
+
+
+def coverage_job(req: CoverageRequest, out: Outputs, progress: Progress) -> Outcome:
+    """What the machine can cut of the section, into ``req.out`` (staged through ``out``)."""
+    machine, section = load_machine(req.machine), load_section(req.section)
+    cov = write_coverage(out.directory(req.out), machine, section)
+    lines = [f"coverage of {section.name} ({section.source}) by {machine.name} ({machine.source}), heading "
+             f"{section.heading:g} rad"]
+    lines += coverage_lines(cov)
+    lines.append(f"  wrote {len(COVERAGE_FILES)} files into {req.out}: {', '.join(COVERAGE_FILES)}")
+    return Outcome(lines, report=cov)
+
+
+def write_coverage(tmp: Path, machine: Machine, section: Section) -> Coverage:
     """``coverage_face.png``, ``coverage_side.png`` and ``coverage.csv`` into ``tmp``.  The section is placed
     as ``plan`` places it (:func:`~roadheader.planning.workspace.section_floor`); the achievable area is at the
     sleeve stroke of its plan."""

@@ -21,10 +21,13 @@ from ..cutting.loads import StateSource, state_columns
 from ..cutting.rock import Rock
 from ..dynamics.inverse import OUTPUT_NAMES, dynamics_of, from_kinematics
 from ..errors import InputError, RowError
-from ..io.tables import TableWriter, numeric_column, read_table
+from ..io.loaders import load_machine, load_rock
+from ..io.staging import Outputs
+from ..io.tables import TableWriter, numeric_column, output_format, read_table
 from ..kinematics.forward import forward
 from ..model.machine import Machine, centre_machine
 from ..motion.scenario import Scenario
+from .job import Outcome, Progress, size_text, threads_used
 from .outputs import EveryKth, require_finite
 
 #: The figures draw at most this many states (every k-th); the table keeps every state.
@@ -196,6 +199,51 @@ def write_dynamics(path: Path, shown: str, machine: Machine, states: Scenario | 
                 dyn.add(given, t if has_t else None, res, F)
     return dyn.finish(figures)
 
+
+
+@dataclass(frozen=True)
+class DynamicsRequest:
+    """``roadheader dynamics``: the machine (file or preset), the states (a ``scenario`` file or preset, or a
+    ``states`` CSV), the pick forces (cut from ``rock``, read from ``pick_forces``, or none), the output table
+    (its figures beside it, ``<stem>_forces.png``, ``<stem>_power.png``) and the options."""
+
+    machine: str
+    out: Path
+    scenario: str | None = None
+    states: Path | None = None
+    pick_forces: Path | None = None
+    rock: str | None = None
+    fmt: str | None = None
+    figures: bool = True
+    solver: str = "closed-form"
+    threads: int = 1
+
+
+def dynamics_job(req: DynamicsRequest, out: Outputs, progress: Progress) -> Outcome:
+    """The actuator loads of the states into ``req.out`` and its figures (staged through ``out``)."""
+    from .loads import read_states
+
+    if req.pick_forces is not None and req.rock is not None:
+        raise InputError("give --pick-forces or --rock, not both")
+    fmt = output_format(req.out, req.fmt)
+    machine = load_machine(req.machine)
+    rock = load_rock(req.rock) if req.rock is not None else None
+    done = Outcome()
+    states, inputs, name, n = read_states(req.scenario, req.states, fmt, rock is not None, done.warnings)
+    forces = read_pick_forces(req.pick_forces, machine, n) if req.pick_forces is not None else None
+    threads = threads_used(req.threads, done.warnings)
+    shown = {k: req.out.parent / f"{req.out.stem}_{k}.png" for k in FIGURES} if req.figures else {}
+    target = out.file(req.out)
+    pictures = {k: out.file(path) for k, path in shown.items()} if req.figures else None
+    report = write_dynamics(target, str(req.out), machine, states, fmt, pick_forces=forces, rock=rock, inputs=inputs,
+                            name=name, figures=pictures, threads=threads, solver=req.solver)
+    source = f"from cutting {rock.name}" if rock is not None else str(req.pick_forces) if req.pick_forces else "none"
+    done.lines.append(f"machine {machine.name} ({machine.source}); states {name}; pick forces {source}")
+    done.lines += dynamics_lines(report)
+    done.lines.append(f"  wrote {req.out} ({report.n_states} rows, {size_text(target.stat().st_size)})"
+                      + (f" and {', '.join(str(p) for p in shown.values())}" if shown else ""))
+    done.report = report
+    return done
 
 
 def dynamics_lines(report: DynamicsReport) -> list[str]:

@@ -8,10 +8,28 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError, RowError
-from ..io.tables import CsvTable, write_table
+from ..io.loaders import load_machine
+from ..io.staging import Outputs
+from ..io.tables import CsvTable, output_format, read_table_csv, write_table
 from ..kinematics.forward import OUTPUT_NAMES, SLEW_ANGLE, STATE_NAMES, forward
 from ..model.machine import Machine
+from .job import Outcome, Progress, size_text, threads_used
 from .outputs import result_table
+
+
+@dataclass(frozen=True)
+class FkRequest:
+    """``roadheader fk``: the machine (file or preset), the states CSV, the output file and the options."""
+
+    machine: str
+    states: Path
+    out: Path
+    fmt: str | None = None
+    keep_going: bool = False
+    from_results: bool = False
+    solver: str = "closed-form"
+    threads: int = 1
+    with_speed: bool = False
 
 
 @dataclass
@@ -50,8 +68,28 @@ def from_results(table: CsvTable) -> CsvTable:
     return CsvTable(table.path, header, rows, numeric, table.warnings)
 
 
-def fk_job(out_path: Path, tmp: Path, machine: Machine, table: CsvTable, fmt: str, keep_going: bool,
-           solver: str = "closed-form", threads: int = 1, with_speed: bool = False) -> FkReport:
+def fk_job(req: FkRequest, out: Outputs, progress: Progress) -> Outcome:
+    """The results of the states in ``req.states``, written to ``req.out`` (staged through ``out``)."""
+    fmt = output_format(req.out, req.fmt)
+    machine = load_machine(req.machine)
+    table = read_table_csv(req.states, required=(), numeric=STATE_NAMES, what="actuator states")
+    table = from_results(table) if req.from_results else table
+    check_not_results(table)
+    done = Outcome(warnings=list(table.warnings))
+    threads = threads_used(req.threads, done.warnings)
+    tmp = out.file(req.out)
+    report = write_fk(req.out, tmp, machine, table, fmt, req.keep_going, req.solver, threads, req.with_speed)
+    done.lines.append(f"wrote {req.out}: {report.n_rows} rows ({report.n_states} states x {machine.n_picks} "
+                      f"pick(s)), {size_text(tmp.stat().st_size)}")
+    if report.bad.any():
+        done.warnings.append(f"{req.states}: {int(report.bad.sum())} of {report.n_states} rows had errors; their "
+                             f"dependent columns are NaN (first: {report.first_error or 'a result overflowed'})")
+    done.report = report
+    return done
+
+
+def write_fk(out_path: Path, tmp: Path, machine: Machine, table: CsvTable, fmt: str, keep_going: bool,
+             solver: str = "closed-form", threads: int = 1, with_speed: bool = False) -> FkReport:
     """Write the results of the states in ``table`` to ``tmp`` (the staged ``out_path``)."""
     try:
         res = forward(machine, table.numeric, solver=solver, errors="nan" if keep_going else "raise", threads=threads)

@@ -6,12 +6,53 @@ from pathlib import Path
 
 import numpy as np
 
+from dataclasses import dataclass
+
 from ..errors import InputError, RowError
-from ..io.tables import CsvTable, output_format, write_table
-from ..kinematics.inverse import COND_WARN, IKResult, Point, inverse
+from ..io.loaders import load_machine
+from ..io.staging import Outputs
+from ..io.tables import CsvTable, output_format, read_table_csv, write_table
+from ..kinematics.inverse import COND_WARN, IKResult, Point, inverse, pick_point
 from ..model.machine import Machine
+from .job import Outcome, Progress, size_text
 
 TARGET_NAMES = ("x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az")
+
+
+@dataclass(frozen=True)
+class IkRequest:
+    """``roadheader ik``: the machine (file or preset), the targets CSV, the output file, and the point driven to
+    the targets (the head centre O3, or ``pick`` at head angle ``theta3`` rad)."""
+
+    machine: str
+    targets: Path
+    out: Path
+    pick: str | None = None
+    theta3: float = 0.0
+    keep_going: bool = False
+
+
+def ik_job(req: IkRequest, out: Outputs, progress: Progress) -> Outcome:
+    """Solve the targets of ``req.targets`` into ``req.out`` (staged through ``out``)."""
+    output_format(req.out, None)
+    machine = load_machine(req.machine)
+    table = read_table_csv(req.targets, required=("x", "y", "z"), numeric=TARGET_NAMES,
+                           what="target points x, y, z (mm)")
+    done = Outcome(warnings=list(table.warnings))
+    point = pick_point(machine, req.pick, req.theta3) if req.pick is not None else None
+    tmp = out.file(req.out)
+    res = write_ik(req.out, tmp, machine, table, point, req.keep_going)
+    done.lines.append(f"wrote {req.out}: {table.n_rows} rows of actuator states (fk input), "
+                      f"{size_text(tmp.stat().st_size)}")
+    if res.bad.any():
+        first = min((err for _, err in res.issues), key=lambda err: err.index)
+        done.warnings.append(f"{req.targets}: {int(res.bad.sum())} of {len(res.bad)} targets are unreachable; their "
+                             f"rows are NaN (first: row {first.index + 1}: {first})")
+    message = cond_warning(res, req.targets)
+    if message:
+        done.warnings.append(message)
+    done.report = res
+    return done
 
 
 def _triple(table: CsvTable, prefix: str) -> np.ndarray | None:
@@ -25,8 +66,8 @@ def _triple(table: CsvTable, prefix: str) -> np.ndarray | None:
     return np.stack([table.numeric[k] for k in names], axis=-1)
 
 
-def ik_job(out_path: Path, tmp: Path, machine: Machine, table: CsvTable, point: Point | None,
-           keep_going: bool) -> IKResult:
+def write_ik(out_path: Path, tmp: Path, machine: Machine, table: CsvTable, point: Point | None,
+             keep_going: bool) -> IKResult:
     """Solve the targets of ``table`` and write fk-compatible rows to ``tmp`` (the staged ``out_path``)."""
     try:
         res = inverse(machine, _triple(table, ""), _triple(table, "v"), _triple(table, "a"), point=point,

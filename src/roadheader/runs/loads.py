@@ -19,10 +19,13 @@ from ..cutting.loads import LoadsChunk, LoadsRun, LoadsSummary, pick_angles
 from ..cutting.rock import Rock
 from ..cutting.surface import BYTES_PER_CELL, DEFAULT_RESOLUTION
 from ..errors import InputError
-from ..io.tables import CsvTable, TableWriter, write_table
+from ..io.loaders import load_machine, load_rock, load_scenario
+from ..io.staging import Outputs
+from ..io.tables import CsvTable, TableWriter, read_table_csv, write_table
 from ..kinematics.forward import STATE_NAMES
 from ..model.machine import Machine
 from ..motion.scenario import Scenario
+from .job import PROGRESS_MIN_ROWS, Outcome, Progress as ProgressChannel, threads_used
 from .outputs import EveryKth, pick_column, repeat_per_pick, require_finite
 
 #: The figures draw at most this many states (every k-th); the tables keep every state.
@@ -70,6 +73,58 @@ class _Sample:
 
         cat = [np.concatenate(a) for a in zip(*self.parts)]
         return LoadsSample(*cat, decimated=self.every.thinned)
+
+
+@dataclass(frozen=True)
+class LoadsRequest:
+    """``roadheader loads``: the machine and rock (files or presets), the states (a ``scenario`` file or preset,
+    or a ``states`` CSV with t), the output directory and the options; ``resolution`` None is
+    :data:`~roadheader.cutting.surface.DEFAULT_RESOLUTION`."""
+
+    machine: str
+    rock: str
+    out: Path
+    scenario: str | None = None
+    states: Path | None = None
+    fmt: str = "csv"
+    resolution: float | None = None
+    figures: bool = True
+    solver: str = "closed-form"
+    threads: int = 1
+
+
+def read_states(scenario: str | None, states: Path | None, fmt: str, need_t: bool, warnings: list[str]):
+    """The states of a run from a scenario (file or preset) or a states CSV: ``(states, inputs, name, n)`` with
+    ``inputs`` the CSV's own columns (:func:`table_inputs`; None for a scenario)."""
+    if (scenario is None) == (states is None):
+        raise InputError("give one of --scenario or --states")
+    if states is not None:
+        table = read_table_csv(states, required=("t",) if need_t else (), numeric=STATE_NAMES + ("t",),
+                               what="actuator states")
+        warnings += table.warnings
+        return table_states(table, need_t=need_t), table_inputs(table, fmt), str(states), table.n_rows
+    run = load_scenario(scenario)
+    return run, None, run.source, run.n_states
+
+
+def loads_job(req: LoadsRequest, out: Outputs, progress: ProgressChannel) -> Outcome:
+    """Cut ``req.rock`` along the states into ``req.out`` (staged through ``out``)."""
+    machine, rock = load_machine(req.machine), load_rock(req.rock)
+    done = Outcome()
+    states, inputs, name, n = read_states(req.scenario, req.states, req.fmt, True, done.warnings)
+    threads = threads_used(req.threads, done.warnings)
+    tmp = out.directory(req.out)
+    with progress(n, "cutting", n * machine.n_picks > PROGRESS_MIN_ROWS) as bar:
+        report = write_loads(tmp, machine, states, rock, req.fmt, resolution=req.resolution or DEFAULT_RESOLUTION,
+                             inputs=inputs, name=name, figures=req.figures, threads=threads, solver=req.solver,
+                             progress=bar)
+    done.lines.append(f"machine {machine.name} ({machine.source}); states {name}")
+    done.lines += loads_lines(report)
+    done.lines.append(f"  wrote {len(report.files)} files into {req.out}: " + ", ".join(report.files))
+    done.lines += [f"note: {note}" for note in rock.notes]
+    done.warnings += report.summary.warnings
+    done.report = report
+    return done
 
 
 def table_inputs(table: CsvTable, fmt: str) -> Callable[[int, int], dict[str, object]]:

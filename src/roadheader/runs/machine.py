@@ -7,21 +7,44 @@ from pathlib import Path
 
 import numpy as np
 
-from ..io.tables import write_table
+from dataclasses import dataclass
+
+from ..io.loaders import load_machine
+from ..io.staging import Outputs
 from ..kinematics.loop import stroke_range
 from ..model.bodies import BODY_NAMES, Dynamics
 from ..model.machine import LIMIT_KEYS, Machine
-from .outputs import picks_table
+from .job import Outcome, Progress
 
 
-def machine_outputs(machine: Machine, picks_csv: Path | None, picks_tmp: Path | None, figures_tmp: Path | None) -> None:
-    """The pick table into ``picks_tmp`` (staged ``picks_csv``) and the head figures into ``figures_tmp``."""
-    if picks_tmp is not None:
-        write_table(picks_tmp, "csv", picks_table(machine), shown=picks_csv)
-    if figures_tmp is not None:
+@dataclass(frozen=True)
+class MachineShowRequest:
+    """``roadheader machine show``: the machine (file or preset), and where to write its pick table (a CSV) and
+    its head figures (a directory), if anywhere."""
+
+    machine: str
+    picks_csv: Path | None = None
+    figures: Path | None = None
+
+
+def machine_show_job(req: MachineShowRequest, out: Outputs, progress: Progress) -> Outcome:
+    """The description of ``req.machine``; its pick table and head figures, staged through ``out`` together
+    (both are written, or neither)."""
+    machine = load_machine(req.machine)
+    done = Outcome(lines=[describe_machine(machine)])
+    if req.picks_csv is not None:
+        from ..io.tables import write_table
+        from .outputs import picks_table
+
+        write_table(out.file(req.picks_csv), "csv", picks_table(machine), shown=req.picks_csv)
+        done.lines.append(f"wrote {req.picks_csv}: {machine.n_picks} picks (name, r1, radius, angle, axis, tip angle)")
+    if req.figures is not None:
         from ..viz.plots import save_head_figures
 
-        save_head_figures(machine, figures_tmp)
+        names = [f.name for f in save_head_figures(machine, out.directory(req.figures))]
+        done.lines.append(f"wrote {len(names)} files into {req.figures}: {', '.join(names)}")
+    done.report = machine
+    return done
 
 
 def _dynamics_lines(d: Dynamics) -> list[str]:

@@ -8,29 +8,73 @@ from pathlib import Path
 
 import numpy as np
 
-from ..planning.plan import Plan, PlanAreas, plan_areas, plan_section
-from ..planning.section import Section
+from ..io.loaders import load_machine, load_section
+from ..io.staging import Outputs
 from ..io.tables import write_table
 from ..model.machine import Machine
-from ..planning.workspace import face_view, head_centre
 from ..model.picks import Picks
 from ..motion.simulation import actuator_states, decimated_times, simulate
+from ..planning.plan import Plan, PlanAreas, plan_areas, plan_section
+from ..planning.section import Section
+from ..planning.workspace import face_view, head_centre
+from .job import Outcome, Progress, size_text, threads_used
 from .simulate import PLOT_MAX_STATES, RunReport, write_run
+
+#: ``plan --format auto`` writes the results as Parquet above this many rows (states x picks): as CSV they
+#: take about 0.5 kB a row (a 72-pick plan of 6 500 states is 250 MB of CSV, a fifth of that as Parquet).
+PARQUET_ABOVE_ROWS = 100_000
+
+
+@dataclass(frozen=True)
+class PlanRequest:
+    """``roadheader plan``: the machine and the section (files or presets), the output directory, the format of
+    the results (``auto``: :data:`PARQUET_ABOVE_ROWS`) and the kernel's threads."""
+
+    machine: str
+    section: str
+    out: Path
+    fmt: str = "auto"
+    threads: int = 1
+
+
+def plan_job(req: PlanRequest, out: Outputs, progress: Progress) -> Outcome:
+    """Plan the section and write the plan and its run into ``req.out`` (staged through ``out``)."""
+    machine, section = load_machine(req.machine), load_section(req.section)
+    done = Outcome()
+    threads = threads_used(req.threads, done.warnings)
+    tmp = out.directory(req.out)
+    plan = plan_section(machine, section)
+    fmt = req.fmt
+    rows = plan.scenario.n_states * machine.n_picks
+    if fmt == "auto":
+        fmt = "parquet" if rows > PARQUET_ABOVE_ROWS else "csv"
+    report = write_plan(tmp, machine, section, plan, fmt, threads)
+    done.lines += plan_lines(report, section, machine)
+    results = f"results.{fmt}"
+    limit = f"{PARQUET_ABOVE_ROWS:,}".replace(",", " ")
+    why = f" (Parquet: more than {limit} rows; --format csv for CSV)" if req.fmt == "auto" and fmt == "parquet" else ""
+    done.lines.append(f"  wrote {len(report.files)} files into {req.out}: {', '.join(report.files)}; {results} "
+                      f"{rows} rows, {size_text((tmp / results).stat().st_size)}{why}")
+    done.report = report
+    return done
 
 
 @dataclass
 class PlanReport:
+    """A plan, its areas, its simulated run and the files written (names, in the order written)."""
+
     plan: Plan
     areas: PlanAreas
     run: RunReport
+    files: list[str]
 
 
-def plan_job(tmp: Path, machine: Machine, section: Section, fmt: str = "csv", threads: int = 1) -> PlanReport:
-    """Plan ``section`` and write ``setpoints.csv``, ``waypoints.csv``, the run's results and
-    ``pick_extremes.csv``, ``plan_face.png``, ``plan_motion.png`` and ``coverage.csv`` into ``tmp``."""
+def write_plan(tmp: Path, machine: Machine, section: Section, plan: Plan, fmt: str = "csv",
+               threads: int = 1) -> PlanReport:
+    """Write ``setpoints.csv``, ``waypoints.csv``, the run's results and ``pick_extremes.csv``,
+    ``plan_face.png``, ``plan_motion.png`` and ``coverage.csv`` of ``plan`` into ``tmp``."""
     from ..viz.plots import figure_plan_face
 
-    plan = plan_section(machine, section)
     areas = plan_areas(machine, plan)
     scenario = plan.scenario
     t = scenario.time_grid()
@@ -42,7 +86,8 @@ def plan_job(tmp: Path, machine: Machine, section: Section, fmt: str = "csv", th
     figure_plan_face(areas, f"{machine.name}: plan for {section.name}", path, plan.waypoints).savefig(
         tmp / "plan_face.png", dpi=120)
     write_table(tmp / "coverage.csv", "csv", {k: [v] for k, v in areas.summary().items()})
-    return PlanReport(plan, areas, run)
+    files = ["setpoints.csv", "waypoints.csv", *run.files, "plan_motion.png", "plan_face.png", "coverage.csv"]
+    return PlanReport(plan, areas, run, files)
 
 
 def named_picks(machine: Machine) -> Machine:

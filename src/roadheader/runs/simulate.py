@@ -14,10 +14,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ..kinematics.kernel import available_threads
+from ..io.loaders import load_machine, load_rock, load_scenario
+from ..io.staging import Outputs
 from ..model.machine import Machine
 from ..motion.scenario import Scenario
 from ..motion.simulation import RunSummary, decimated_times, iter_chunks, simulate
+from .job import PROGRESS_MIN_ROWS, Outcome, Progress as ProgressChannel, effective_threads, threads_used
 from .outputs import pick_extremes_table, require_finite, result_table
 
 #: Output rows per chunk of a streamed run (states x picks); bounds memory whatever the duration.
@@ -40,11 +42,6 @@ class RunReport:
     solver: str
     threads: int
     files: list[str] = field(default_factory=list)
-
-
-def effective_threads(threads: int) -> int:
-    """The threads the kernel will really use for a request of ``threads``."""
-    return max(1, min(threads, available_threads()))
 
 
 def write_run(directory: Path, machine: Machine, scenario: Scenario, fmt: str, solver: str = "closed-form",
@@ -105,3 +102,54 @@ def run_lines(report: RunReport) -> list[str]:
 def note_lines(machine: Machine, scenario: Scenario) -> list[str]:
     """The assumptions behind a run, one ``note:`` line each."""
     return [f"note: {note}" for note in scenario.notes + machine.assumptions]
+
+
+@dataclass(frozen=True)
+class SimulateRequest:
+    """``roadheader simulate``: the machine and scenario (files or presets), where to write and how."""
+
+    machine: str
+    scenario: str
+    out: Path
+    fmt: str = "csv"
+    dt: float | None = None
+    figures: bool = True
+    view: bool = False
+    rock: str | None = None
+    dynamics: bool = False
+    solver: str = "closed-form"
+    threads: int = 1
+    with_speed: bool = False
+
+
+def simulate_job(req: SimulateRequest, out: Outputs, progress: ProgressChannel) -> Outcome:
+    """The run into ``req.out`` (staged through ``out``), with its loads, dynamics and view when asked."""
+    machine, scenario = load_machine(req.machine), load_scenario(req.scenario)
+    rock = load_rock(req.rock) if req.rock is not None else None
+    if req.dt is not None:
+        scenario = scenario.replace(dt=req.dt)
+    done = Outcome()
+    threads = threads_used(req.threads, done.warnings)
+    extra = ("speed",) if req.with_speed else ()
+    n = scenario.n_states
+    tmp = out.directory(req.out)
+    with progress(n, "simulating", n * machine.n_picks > PROGRESS_MIN_ROWS) as bar:
+        report = write_run(tmp, machine, scenario, req.fmt, req.solver, threads, extra, req.figures, bar)
+    done.lines += run_lines(report)
+    if rock is not None or req.dynamics:
+        from .dynamics import write_costs
+
+        costs = write_costs(tmp, machine, scenario, rock, req.dynamics, req.fmt, figures=req.figures,
+                            threads=threads, solver=req.solver)
+        done.lines += costs.lines
+        done.warnings += costs.warnings
+        report.files += costs.files
+    if req.view:
+        from .view import scenario_page
+
+        (tmp / "view.html").write_text(scenario_page(machine, scenario, None), encoding="utf-8")
+        report.files.append("view.html")
+    done.lines.append(f"  wrote {len(report.files)} files into {req.out}: " + ", ".join(report.files))
+    done.lines += note_lines(machine, scenario)
+    done.report = report
+    return done

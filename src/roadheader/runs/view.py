@@ -2,16 +2,49 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import InputError, RowError
+from ..io.loaders import load_machine, load_scenario
+from ..io.staging import Outputs
 from ..io.tables import numeric_column, read_table
 from ..kinematics.forward import SLEW_ANGLE, STATE_NAMES, forward
 from ..model.machine import Machine
 from ..motion.scenario import Scenario
 from ..motion.simulation import simulate
+from .job import Outcome, Progress, size_text
+
+@dataclass(frozen=True)
+class ViewRequest:
+    """``roadheader view``: the machine, what moves it (a ``scenario`` file or preset, or a ``results`` file of
+    simulate or fk; neither is the ``default_scenario``), a section to show (file or preset), and the page."""
+
+    machine: str
+    out: Path
+    scenario: str | None = None
+    results: Path | None = None
+    section: str | None = None
+    default_scenario: str = "paper-2016"
+
+
+def view_job(req: ViewRequest, out: Outputs, progress: Progress) -> Outcome:
+    """The page into ``req.out`` (staged through ``out``)."""
+    if req.out.suffix.lower() not in (".html", ".htm"):
+        raise InputError(f"{req.out}: the view is an HTML page; give a file name ending in .html")
+    if req.scenario is not None and req.results is not None:
+        raise InputError("give --scenario or --results, not both")
+    machine = load_machine(req.machine)
+    if req.results is not None:
+        page = results_page(machine, req.results, req.section)
+    else:
+        page = scenario_page(machine, load_scenario(req.scenario or req.default_scenario), req.section)
+    data = page.encode("utf-8")
+    out.file(req.out).write_bytes(data)
+    return Outcome([f"wrote {req.out} ({size_text(len(data))}); open it in a browser, no network needed"])
+
 
 #: What a results file must have besides its state columns.
 _RESULTS = "the results.csv or results.parquet of a simulate or fk run"
