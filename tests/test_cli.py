@@ -1,8 +1,10 @@
 """The command line end to end: simulate, fk, machine show, and every bad input (one line, status 2, no output)."""
 
 import csv
+import signal
 import subprocess
 import sys
+import time
 
 import numpy as np
 import pytest
@@ -474,3 +476,52 @@ def test_streamed_output_in_small_chunks_equals_one_chunk(capsys, tmp_path, monk
         import pyarrow.parquet as pq
         assert pq.read_table(a).equals(pq.read_table(b))
     assert (tmp_path / "one" / "pick_extremes.csv").read_bytes() == (tmp_path / "many" / "pick_extremes.csv").read_bytes()
+
+
+# ---------------------------------------------------------------- signals
+
+def _staged(directory):
+    return [p for p in directory.iterdir() if p.name.endswith(".partial")]
+
+
+@pytest.mark.parametrize("sig, status, line, twice", [(signal.SIGINT, 130, "error: interrupted", False),
+                                                      (signal.SIGINT, 130, "error: interrupted", True),
+                                                      (signal.SIGTERM, 143, "error: terminated", True)])
+def test_a_signal_mid_run_exits_with_its_status_and_leaves_nothing(tmp_path, sig, status, line, twice):
+    """The contract of roadheader.cli: once main runs, the first SIGINT/SIGTERM is the exit status 130/143 after
+    one error line, whatever the run is doing, and a second one (a double Ctrl-C) does not cut the cleanup
+    short or kill the process by the signal."""
+    proc = subprocess.Popen([sys.executable, "-m", "roadheader", "simulate", "-m", "transverse-72", "--dt", "0.001",
+                             "--no-figures", "--out", str(tmp_path / "o")], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 120
+    while not _staged(tmp_path) and time.time() < deadline and proc.poll() is None:
+        time.sleep(0.02)
+    time.sleep(0.2)
+    proc.send_signal(sig)
+    if twice:
+        time.sleep(0.01)
+        proc.send_signal(sig)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == status and err.strip().splitlines()[-1] == line, err
+    assert "Traceback" not in err and list(tmp_path.iterdir()) == []
+
+
+def test_ctrl_c_while_a_command_imports_is_one_line(tmp_path):
+    """A KeyboardInterrupt inside a command (here while simulate imports numba) is the one line, status 130: click
+    does not add its empty line."""
+    code = ("import builtins; real = builtins.__import__\n"
+            "def imp(name, *a, **k):\n"
+            "    if name == 'numba': raise KeyboardInterrupt\n"
+            "    return real(name, *a, **k)\n"
+            "builtins.__import__ = imp\n"
+            "from roadheader.cli import main; main(['simulate', '--no-figures', '--out', 'never'])\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    assert proc.returncode == 130 and proc.stderr == "error: interrupted\n" and proc.stdout == ""
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_main_gives_a_caller_its_signal_handlers_back(capsys):
+    before = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
+    assert run(capsys, "--version")[0] == 0
+    assert (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)) == before

@@ -1,9 +1,17 @@
 """The ``roadheader`` command line: a thin shell over :mod:`roadheader.runs`, one module per command.
 
-:func:`main` is the console entry point.  It installs the signal handling before anything heavy is imported
-(so Ctrl-C while numba or matplotlib load is one ``error: interrupted`` line, and SIGTERM cleans up like
-Ctrl-C), then runs the command: every error roadheader raises on purpose, and every usage error, is one
+:func:`main` is the console entry point.  It installs the signal handling before anything heavy is imported,
+then runs the command: every error roadheader raises on purpose, and every usage error, is one
 ``error: ...`` line on stderr with exit status 2, and nothing is written.
+
+Signals (the contract the tests rely on): from the moment :func:`main` starts, the first SIGINT (Ctrl-C) or
+SIGTERM, whenever it arrives -- while modules load, while the compiled kernel's threads run, while a table is
+written -- is raised where the program is (``KeyboardInterrupt`` / :class:`Terminated`), so the staged outputs
+are removed on the way out; then ``error: interrupted`` (``error: terminated``) is the last line on stderr
+and the exit status is 130 (143), never death by the signal.  Every later SIGINT or SIGTERM is ignored, so
+that neither the cleanup nor the interpreter's shutdown (when Python would restore the default action and a
+signal would kill the process, status -2) can be cut short.  A signal in the first milliseconds of the
+interpreter, before ``main`` runs, has Python's default effect.
 """
 
 from __future__ import annotations
@@ -16,21 +24,38 @@ class Terminated(BaseException):
     """SIGTERM, raised where the program is, so that staged outputs are removed on the way out."""
 
 
-def _terminate(signum, frame):
-    raise Terminated()
+class Interrupted(BaseException):
+    """A Ctrl-C (KeyboardInterrupt) on its way out of a command, past click (:class:`~roadheader.cli.app._Group`)."""
+
+
+#: The signals that stop a command, and the exit status of each.
+STOPS = {signal.SIGINT: 130, signal.SIGTERM: 143}
+
+
+def _stop(signum, frame):
+    for s in STOPS:  # the first signal stops the command; the cleanup and the exit it starts are not interrupted
+        signal.signal(s, signal.SIG_IGN)
+    raise KeyboardInterrupt() if signum == signal.SIGINT else Terminated()
 
 
 def main(argv: list[str] | None = None) -> None:
-    """Console entry point (``roadheader``, ``python -m roadheader``)."""
-    signal.signal(signal.SIGTERM, _terminate)
+    """Console entry point (``roadheader``, ``python -m roadheader``); module docstring for the signals."""
+    previous = {s: signal.signal(s, _stop) for s in STOPS}
     try:
         from .app import run
 
         status = run(argv)
-    except KeyboardInterrupt:
-        sys.stderr.write("error: interrupted\n")
+    except (KeyboardInterrupt, Interrupted):
         status = 130
     except Terminated:
-        sys.stderr.write("error: terminated\n")
         status = 143
+    if status in STOPS.values():
+        for s in STOPS:  # also when click turned the interrupt into its Abort (app.run returned 130)
+            signal.signal(s, signal.SIG_IGN)
+        sys.stdout.flush()
+        sys.stderr.write("error: interrupted\n" if status == 130 else "error: terminated\n")
+        sys.stderr.flush()
+    else:
+        for s, handler in previous.items():  # a caller from Python gets its own handlers back
+            signal.signal(s, handler)
     sys.exit(status)

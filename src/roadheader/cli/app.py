@@ -91,7 +91,21 @@ format_option = click.option("--format", "fmt", type=click.Choice(("csv", "parqu
                              show_default=True, help="Format of the large tables: CSV or Parquet.")
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+class _Group(click.Group):
+    """The command group; a Ctrl-C in any command passes click by as :class:`~roadheader.cli.Interrupted`
+    (click would print an empty line and turn it into its Abort), so that ``error: interrupted`` is all
+    stderr says."""
+
+    def invoke(self, ctx):
+        from . import Interrupted
+
+        try:
+            return super().invoke(ctx)
+        except KeyboardInterrupt:
+            raise Interrupted() from None
+
+
+@click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, prog_name="roadheader")
 def cli() -> None:
     """Kinematics, cutting loads and dynamics of horizontal-axis roadheaders (Bai, Ma, Ge 2016, as
@@ -121,8 +135,7 @@ def run(argv: list[str] | None = None) -> int:
         return 2
     except click.exceptions.Exit as exc:
         return exc.exit_code
-    except click.Abort:
-        click.echo("error: interrupted", err=True)
+    except click.Abort:  # click's form of a Ctrl-C at a prompt
         return 130
     except OSError as exc:
         where = f"{exc.filename}: " if exc.filename else ""
