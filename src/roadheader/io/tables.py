@@ -103,6 +103,8 @@ def read_table_csv(path: str | Path, required: Sequence[str], numeric: Sequence[
         raise InputError(f"{source}: is a directory; give a CSV of {what}") from None
     except (OSError, UnicodeDecodeError, csv.Error) as exc:
         raise InputError(f"{source}: cannot read as a UTF-8 CSV file: {exc}") from None
+    except ValueError:  # a NUL in the path
+        raise InputError(f"{source!r:.80}: not a file name (it holds a NUL character)") from None
     rows = [r for r in rows if any(cell.strip() for cell in r)]
     if not rows:
         raise InputError(f"{source}: empty file; need a header row naming the columns, then data rows")
@@ -206,6 +208,12 @@ def _pool() -> ThreadPoolExecutor:
     return ThreadPoolExecutor(max_workers=os.cpu_count() or 1, thread_name_prefix="roadheader-csv")
 
 
+# A forked child has none of the pool's threads (only the forking thread is copied), and work handed to the
+# copied pool would wait for them forever: the child starts a pool of its own.
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_pool.cache_clear)
+
+
 def csv_header(names: Sequence[str]) -> str:
     return ",".join(f'"{n.replace(chr(34), chr(34) * 2)}"' if any(c in n for c in ',"\r\n') else n
                     for n in names) + "\n"
@@ -305,11 +313,27 @@ def read_table(path: str | Path, what: str) -> pa.Table:
             table = pacsv.read_csv(path, read_options=pacsv.ReadOptions(autogenerate_column_names=False))
     except (OSError, pa.ArrowException) as exc:
         raise InputError(f"{source}: cannot read {what}: {str(exc).splitlines()[0]}") from None
-    names = table.column_names
+    try:
+        names = table.column_names  # pyarrow decodes them here
+    except UnicodeDecodeError:
+        raise InputError(f"{source}: line 1: the column names are not UTF-8 text; give {what}") from None
+    for name in names:
+        if pa.types.is_binary(table[name].type) or pa.types.is_large_binary(table[name].type):
+            cells = table[name].to_pylist()  # bytes: the cells of a text column that are not all UTF-8
+            row = next((i for i, b in enumerate(cells) if b is not None and not _is_utf8(b)), 0)
+            raise InputError(f"{source}: row {row + 1}, column {name}: {cells[row]!r:.40} is not UTF-8 text")
     dupes = sorted({n for n in names if names.count(n) > 1})
     if dupes:
         raise InputError(f"{source}: duplicate column(s) {', '.join(dupes)}; each name once")
     return table
+
+
+def _is_utf8(data: bytes) -> bool:
+    try:
+        data.decode("utf-8")
+    except UnicodeDecodeError:
+        return False
+    return True
 
 
 def numeric_column(table: pa.Table, name: str, source: str) -> np.ndarray:

@@ -12,6 +12,7 @@ reported as only the missing key.
 from __future__ import annotations
 
 import difflib
+import sys
 import tomllib
 from importlib import resources
 from pathlib import Path
@@ -70,11 +71,34 @@ def read_toml(spec: str | Path, kind: str) -> tuple[dict[str, Any], str, bool]:
         what = "no such file" if path.suffix or "/" in str(spec) else "no such file or preset"
         raise InputError(f"{spec}: {what}; give a {kind} TOML file or one of the presets: {presets}")
     try:
-        return tomllib.loads(text), source, is_preset
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"{source}: not valid TOML: {exc}") from None
     except RecursionError:
         raise InputError(f"{source}: not valid here: its tables or arrays are nested too deeply") from None
+    except ValueError:  # an integer longer than Python converts (sys.get_int_max_str_digits)
+        raise InputError(f"{source}: not valid here: an integer of more than {sys.get_int_max_str_digits()} "
+                         "digits") from None
+    _refuse_huge_integers(data, source)
+    return data, source, is_preset
+
+
+#: The largest integer a file may hold: the largest finite double (an integer beyond it is no quantity).
+MAX_INTEGER_BITS = 1024
+
+
+def _refuse_huge_integers(value: Any, source: str, key: str = "") -> None:
+    """An :class:`InputError` naming the key of an integer beyond any double (``0x`` + 5000 digits parses, but
+    cannot even be printed), before validation tries to."""
+    if isinstance(value, dict):
+        for k, v in value.items():
+            _refuse_huge_integers(v, source, f"{key}.{k}" if key else str(k))
+    elif isinstance(value, list):
+        for i, v in enumerate(value):
+            _refuse_huge_integers(v, source, f"{key}[{i}]")
+    elif isinstance(value, int) and value.bit_length() > MAX_INTEGER_BITS:
+        raise InputError(f"{source}: {key}: an integer of {value.bit_length()} bits, beyond any number a file "
+                         "holds (the largest is about 1.8e308)", key=key)
 
 
 def _models_in(annotation: Any) -> list[type[BaseModel]]:
@@ -149,7 +173,10 @@ def validate(model: type[M], data: dict[str, Any], source: str, tags: frozenset[
 
 
 def _short(value) -> str:
-    text = repr(value)
+    try:
+        text = repr(value)
+    except ValueError:  # an integer too long to print
+        return "a very long integer"
     return text if len(text) <= 80 else text[:77] + "..."
 
 

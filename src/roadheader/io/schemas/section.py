@@ -117,6 +117,9 @@ def read_points_csv(path: Path, source: str) -> list[tuple[float, float]]:
             rows = list(csv.reader(f))
     except (OSError, UnicodeDecodeError, csv.Error) as exc:
         raise InputError(f"{source}: profile.file: cannot read {path}: {exc}") from None
+    except ValueError:  # a NUL in the file name
+        raise InputError(f"{source}: profile.file: {str(path)!r:.80} is not a file name (it holds a NUL "
+                         "character)") from None
     if not rows or [h.strip() for h in rows[0]][:2] != ["u", "v"]:
         raise InputError(f"{path}: need a header row 'u,v' and then one point (mm) per row")
     points = []
