@@ -525,3 +525,26 @@ def test_main_gives_a_caller_its_signal_handlers_back(capsys):
     before = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
     assert run(capsys, "--version")[0] == 0
     assert (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)) == before
+
+
+# ---------------------------------------------------------------- loads: inputs the same in every format
+
+def test_loads_keeps_the_input_cells_whatever_the_format(capsys, tmp_path):
+    """head_loads.csv is CSV in every run: its input columns are the cells of the states file verbatim (``+5``
+    stays ``+5``) whether the pick table is CSV or Parquet; Parquet holds the numbers as numbers."""
+    import pyarrow.parquet as pq
+
+    rows = [f"{0.01 * i:.2f},+5,{2096 + i},1.538e3,note {i},2.1" for i in range(30)]
+    states = write_states(tmp_path, "t,H,l_Y,l_S,label,omega3\n" + "\n".join(rows) + "\n")
+    for fmt in ("csv", "parquet"):
+        code, _, err = run(capsys, "loads", "-m", "transverse-72", "--states", str(states), "-r", "sandstone-60",
+                           "--no-figures", "--format", fmt, "-o", str(tmp_path / fmt))
+        assert code == 0, err
+    assert (tmp_path / "csv" / "head_loads.csv").read_bytes() == (tmp_path / "parquet" / "head_loads.csv").read_bytes()
+    header, head = read(tmp_path / "csv" / "head_loads.csv")
+    assert header[:6] == ["t", "H", "l_Y", "l_S", "label", "omega3"] and head[0][:6] == ["0.00", "+5", "2096", "1.538e3",
+                                                                                       "note 0", "2.1"]
+    _, picks = read(tmp_path / "csv" / "pick_loads.csv")
+    assert picks[0][:6] == head[0][:6]
+    table = pq.read_table(tmp_path / "parquet" / "pick_loads.parquet")
+    assert table["H"][0].as_py() == 5.0 and table["l_S"][0].as_py() == 1538.0 and table["label"][0].as_py() == "note 0"

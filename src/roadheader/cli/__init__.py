@@ -24,10 +24,6 @@ class Terminated(BaseException):
     """SIGTERM, raised where the program is, so that staged outputs are removed on the way out."""
 
 
-class Interrupted(BaseException):
-    """A Ctrl-C (KeyboardInterrupt) on its way out of a command, past click (:class:`~roadheader.cli.app._Group`)."""
-
-
 #: The signals that stop a command, and the exit status of each.
 STOPS = {signal.SIGINT: 130, signal.SIGTERM: 143}
 
@@ -42,15 +38,15 @@ def main(argv: list[str] | None = None) -> None:
     """Console entry point (``roadheader``, ``python -m roadheader``); module docstring for the signals."""
     previous = {s: signal.signal(s, _stop) for s in STOPS}
     try:
-        from .app import run
+        from .commands import run  # every command registered on the group, which it runs
 
         status = run(argv)
-    except (KeyboardInterrupt, Interrupted):
+    except KeyboardInterrupt:
         status = 130
     except Terminated:
         status = 143
     if status in STOPS.values():
-        for s in STOPS:  # also when click turned the interrupt into its Abort (app.run returned 130)
+        for s in STOPS:  # also when app.run saw the interrupt in a command and returned 130
             signal.signal(s, signal.SIG_IGN)
         sys.stdout.flush()
         sys.stderr.write("error: interrupted\n" if status == 130 else "error: terminated\n")

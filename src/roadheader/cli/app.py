@@ -91,14 +91,15 @@ format_option = click.option("--format", "fmt", type=click.Choice(("csv", "parqu
                              show_default=True, help="Format of the large tables: CSV or Parquet.")
 
 
+class Interrupted(BaseException):
+    """A Ctrl-C (KeyboardInterrupt) in a command on its way past click, which would print an empty line and turn
+    it into its Abort: ``error: interrupted`` is all stderr says."""
+
+
 class _Group(click.Group):
-    """The command group; a Ctrl-C in any command passes click by as :class:`~roadheader.cli.Interrupted`
-    (click would print an empty line and turn it into its Abort), so that ``error: interrupted`` is all
-    stderr says."""
+    """The command group; a Ctrl-C in any command leaves it as :class:`Interrupted`."""
 
     def invoke(self, ctx):
-        from . import Interrupted
-
         try:
             return super().invoke(ctx)
         except KeyboardInterrupt:
@@ -122,9 +123,8 @@ def _usage(exc: click.UsageError) -> str:
 
 
 def run(argv: list[str] | None = None) -> int:
-    """Run the command line ``argv``; returns the exit status (module docstring of :mod:`roadheader.cli`)."""
-    from . import commands  # noqa: F401 -- registers every command on the group
-
+    """Run the command line ``argv`` on the group (its commands registered by :mod:`.commands`); returns the
+    exit status (module docstring of :mod:`roadheader.cli`)."""
     try:
         status = cli.main(args=argv, prog_name="roadheader", standalone_mode=False)
     except click.exceptions.NoArgsIsHelpError as exc:
@@ -135,7 +135,7 @@ def run(argv: list[str] | None = None) -> int:
         return 2
     except click.exceptions.Exit as exc:
         return exc.exit_code
-    except click.Abort:  # click's form of a Ctrl-C at a prompt
+    except (Interrupted, click.Abort):  # a Ctrl-C in a command (main prints the line), or at a prompt
         return 130
     except OSError as exc:
         where = f"{exc.filename}: " if exc.filename else ""

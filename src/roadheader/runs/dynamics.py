@@ -28,6 +28,7 @@ from ..kinematics.forward import forward
 from ..model.machine import Machine, centre_machine
 from ..motion.scenario import Scenario
 from .job import Outcome, Progress, size_text, threads_used
+from .loads import Inputs, loads_lines, read_states, write_loads
 from .outputs import EveryKth, require_finite
 
 #: The figures draw at most this many states (every k-th); the table keeps every state.
@@ -39,7 +40,6 @@ PEAKS = ("F_H", "F_Y", "p_Y", "F_S", "T3", "P_H", "P_Y", "P_S", "P_3")
 SPLIT = ("F_H", "F_Y", "F_S", "T3")
 PARTS = ("gravity", "inertia", "cutting")
 
-Inputs = Callable[[int, int], dict[str, object]]
 
 
 @dataclass
@@ -147,7 +147,7 @@ def read_pick_forces(path: Path, machine: Machine, n_states: int) -> np.ndarray:
     return F.reshape(n_states, p, 3)
 
 
-def state_chunks(machine: Machine, source: StateSource, inputs: Inputs | None, solver: str, threads: int,
+def state_chunks(machine: Machine, source: StateSource, inputs: Inputs | None, fmt: str, solver: str, threads: int,
                  chunk_states: int = CHUNK_STATES) -> Iterator[tuple[int, dict, np.ndarray | None, object]]:
     """The states of a run without cutting, chunk by chunk: ``(lo, inputs, t, kinematics)``."""
     for lo in range(0, source.n_states, chunk_states):
@@ -159,7 +159,7 @@ def state_chunks(machine: Machine, source: StateSource, inputs: Inputs | None, s
             raise exc.relocated(source.where(lo + exc.index), lo + exc.index) from None
         except InputError as exc:
             raise exc.located(f"{source.name}: ") from None
-        given = inputs(lo, hi) if inputs is not None else state_columns(t, cols)
+        given = inputs(lo, hi, fmt) if inputs is not None else state_columns(t, cols)
         yield lo, given, t, res
 
 
@@ -190,11 +190,11 @@ def write_dynamics(path: Path, shown: str, machine: Machine, states: Scenario | 
             lo = 0
             for chunk in run:
                 n = chunk.t.size
-                dyn.add(inputs(lo, lo + n) if inputs is not None else chunk.inputs(), chunk.t, chunk.result,
+                dyn.add(inputs(lo, lo + n, fmt) if inputs is not None else chunk.inputs(), chunk.t, chunk.result,
                         wrench=chunk.wrench)
                 lo += n
         else:
-            for lo, given, t, res in state_chunks(machine, source, inputs, solver, threads):
+            for lo, given, t, res in state_chunks(machine, source, inputs, fmt, solver, threads):
                 F = None if pick_forces is None else pick_forces[lo:lo + res.n_states]
                 dyn.add(given, t if has_t else None, res, F)
     return dyn.finish(figures)
@@ -221,15 +221,13 @@ class DynamicsRequest:
 
 def dynamics_job(req: DynamicsRequest, out: Outputs, progress: Progress) -> Outcome:
     """The actuator loads of the states into ``req.out`` and its figures (staged through ``out``)."""
-    from .loads import read_states
-
     if req.pick_forces is not None and req.rock is not None:
         raise InputError("give --pick-forces or --rock, not both")
     fmt = output_format(req.out, req.fmt)
     machine = load_machine(req.machine)
     rock = load_rock(req.rock) if req.rock is not None else None
     done = Outcome()
-    states, inputs, name, n = read_states(req.scenario, req.states, fmt, rock is not None, done.warnings)
+    states, inputs, name, n = read_states(req.scenario, req.states, rock is not None, done.warnings)
     forces = read_pick_forces(req.pick_forces, machine, n) if req.pick_forces is not None else None
     threads = threads_used(req.threads, done.warnings)
     shown = {k: req.out.parent / f"{req.out.stem}_{k}.png" for k in FIGURES} if req.figures else {}
@@ -275,8 +273,6 @@ class Costs:
 def write_costs(directory: Path, machine: Machine, scenario: Scenario, rock: Rock | None, with_dynamics: bool,
                 fmt: str, *, figures: bool = True, threads: int = 1, solver: str = "closed-form") -> Costs:
     """The loads (with a ``rock``) and the dynamics (``with_dynamics``) of a simulate run, into ``directory``."""
-    from .loads import loads_lines, write_loads
-
     costs = Costs([], [], [])
     dyn = None
     if with_dynamics:
@@ -291,7 +287,7 @@ def write_costs(directory: Path, machine: Machine, scenario: Scenario, rock: Roc
             costs.warnings += report.summary.warnings
             costs.files += report.files
         elif dyn is not None:
-            for _, given, t, res in state_chunks(machine, StateSource(scenario), None, solver, threads):
+            for _, given, t, res in state_chunks(machine, StateSource(scenario), None, fmt, solver, threads):
                 dyn.add(given, t, res, None)
     if dyn is not None:
         paths = {k: directory / f"dynamics_{k}.png" for k in FIGURES} if figures else None

@@ -36,6 +36,8 @@ HEAD_COLUMNS = ("T3_cut", "P_cut", "n_cutting", "dV", "V")
 
 Progress = Callable[[int], None]
 Consumer = Callable[[LoadsChunk], None]
+#: The input columns of a states file: ``inputs(lo, hi, fmt)`` for rows lo .. hi - 1 of a table in ``fmt``.
+Inputs = Callable[[int, int, str], dict[str, object]]
 
 
 @dataclass
@@ -93,7 +95,7 @@ class LoadsRequest:
     threads: int = 1
 
 
-def read_states(scenario: str | None, states: Path | None, fmt: str, need_t: bool, warnings: list[str]):
+def read_states(scenario: str | None, states: Path | None, need_t: bool, warnings: list[str]):
     """The states of a run from a scenario (file or preset) or a states CSV: ``(states, inputs, name, n)`` with
     ``inputs`` the CSV's own columns (:func:`table_inputs`; None for a scenario)."""
     if (scenario is None) == (states is None):
@@ -102,7 +104,7 @@ def read_states(scenario: str | None, states: Path | None, fmt: str, need_t: boo
         table = read_table_csv(states, required=("t",) if need_t else (), numeric=STATE_NAMES + ("t",),
                                what="actuator states")
         warnings += table.warnings
-        return table_states(table, need_t=need_t), table_inputs(table, fmt), str(states), table.n_rows
+        return table_states(table, need_t=need_t), table_inputs(table), str(states), table.n_rows
     run = load_scenario(scenario)
     return run, None, run.source, run.n_states
 
@@ -111,7 +113,7 @@ def loads_job(req: LoadsRequest, out: Outputs, progress: ProgressChannel) -> Out
     """Cut ``req.rock`` along the states into ``req.out`` (staged through ``out``)."""
     machine, rock = load_machine(req.machine), load_rock(req.rock)
     done = Outcome()
-    states, inputs, name, n = read_states(req.scenario, req.states, req.fmt, True, done.warnings)
+    states, inputs, name, n = read_states(req.scenario, req.states, True, done.warnings)
     threads = threads_used(req.threads, done.warnings)
     tmp = out.directory(req.out)
     with progress(n, "cutting", n * machine.n_picks > PROGRESS_MIN_ROWS) as bar:
@@ -127,16 +129,16 @@ def loads_job(req: LoadsRequest, out: Outputs, progress: ProgressChannel) -> Out
     return done
 
 
-def table_inputs(table: CsvTable, fmt: str) -> Callable[[int, int], dict[str, object]]:
-    """The input columns of a states file for rows ``lo .. hi - 1``: every cell verbatim in CSV, the numeric
-    columns as numbers in Parquet (as ``fk`` writes them)."""
-    columns = {}
-    for name in table.header:
-        numbers = table.as_numbers(name) if fmt == "parquet" else None
-        columns[name] = numbers if numbers is not None else np.array(table.column(name), dtype=object)
+def table_inputs(table: CsvTable) -> Inputs:
+    """The input columns of a states file for rows ``lo .. hi - 1`` of a table in format ``fmt``: every cell
+    verbatim in CSV, the numeric columns as numbers in Parquet (as ``fk`` writes them).  So a run's CSV tables
+    are the same whatever its ``--format`` (head_loads.csv beside pick_loads.parquet keeps ``+5`` as ``+5``)."""
+    text = {name: np.array(table.column(name), dtype=object) for name in table.header}
+    numbers = {name: table.as_numbers(name) for name in table.header}
 
-    def rows(lo: int, hi: int) -> dict[str, object]:
-        return {k: (v[lo:hi] if v.dtype != object else list(v[lo:hi])) for k, v in columns.items()}
+    def rows(lo: int, hi: int, fmt: str) -> dict[str, object]:
+        return {k: (numbers[k][lo:hi] if fmt == "parquet" and numbers[k] is not None else list(v[lo:hi]))
+                for k, v in text.items()}
 
     return rows
 
@@ -151,11 +153,11 @@ def table_states(table: CsvTable, need_t: bool = True) -> dict[str, np.ndarray]:
 
 
 def write_loads(directory: Path, machine: Machine, states: Scenario | Mapping[str, object], rock: Rock, fmt: str,
-                *, resolution: float = DEFAULT_RESOLUTION, inputs: Callable[[int, int], dict] | None = None,
+                *, resolution: float = DEFAULT_RESOLUTION, inputs: Inputs | None = None,
                 name: str = "(states)", figures: bool = True, threads: int = 1, solver: str = "closed-form",
                 progress: Progress | None = None, consumer: Consumer | None = None) -> LoadsReport:
     """Stream a cutting run into ``directory`` (a staged directory): the tables and figures of the module
-    docstring.  ``inputs(lo, hi)`` gives the input columns written before the loads (default: ``t`` and the
+    docstring.  ``inputs(lo, hi, fmt)`` gives the input columns written before the loads (default: ``t`` and the
     actuator states); ``consumer`` is shown every chunk (the dynamics job rides along); ``progress(n)`` is
     told of every ``n`` states done."""
     try:
@@ -180,8 +182,8 @@ def write_loads(directory: Path, machine: Machine, states: Scenario | Mapping[st
             if chunk is None:
                 break
             n = chunk.t.size
-            given = inputs(lo, lo + n) if inputs is not None else chunk.inputs()
-            head = {**given, "T3_cut": chunk.T3_cut, "P_cut": chunk.P_cut, "n_cutting": chunk.n_cutting,
+            given = inputs(lo, lo + n, fmt) if inputs is not None else chunk.inputs()
+            head = {**(inputs(lo, lo + n, "csv") if inputs is not None else given), "T3_cut": chunk.T3_cut, "P_cut": chunk.P_cut, "n_cutting": chunk.n_cutting,
                     "dV": chunk.dV, "V": chunk.V}
             where = lambda i, base=lo: run.source.where(base + i)  # noqa: E731
             require_finite(head, 1, where)
