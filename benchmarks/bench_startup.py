@@ -2,15 +2,17 @@
 
     python benchmarks/bench_startup.py [--repeat N] [--short]
 
-Each command runs N times in a fresh interpreter (``python -m roadheader ...``, wall clock, the median and the
-best); beside it the bare interpreter (``python -c pass``: Python and the site packages' start-up, which no
-code of roadheader can shorten).  Targets (issue 19): ``--help`` <= 0.3 s, ``machine show`` <= 1 s.  The
-heavy packages each command loads are listed from ``python -X importtime``: ``--help`` should load none,
-``machine show`` only NumPy and pydantic.  ``--short`` is the quick run CI makes (3 repetitions).
+Each command runs N times in a fresh interpreter (``python -m roadheader ...``): the wall clock (median and
+best) and the CPU time (user + system, which a loaded machine changes less); beside it the bare interpreter
+(``python -c pass``: Python and the site packages' start-up, which no code of roadheader can shorten).
+Targets (issue 19): ``--help`` <= 0.3 s, ``machine show`` <= 1 s.  The heavy packages each command loads are
+listed from ``python -X importtime``: ``--help`` should load none, ``machine show`` only NumPy and pydantic.
+``--short`` is the quick run CI makes (3 repetitions).
 """
 
 import argparse
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -41,13 +43,18 @@ def commands(scratch: Path) -> dict[str, list[str]]:
     }
 
 
-def wall(argv: list[str], repeat: int) -> list[float]:
-    times = []
+def timed(argv: list[str], repeat: int) -> tuple[list[float], list[float]]:
+    """Wall-clock and CPU (user + system) seconds of each run: on a loaded machine the CPU time is the figure
+    that does not depend on what else runs."""
+    walls, cpus = [], []
     for _ in range(repeat):
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
         start = time.perf_counter()
         subprocess.run(argv, capture_output=True, check=False)
-        times.append(time.perf_counter() - start)
-    return times
+        walls.append(time.perf_counter() - start)
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpus.append(after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime)
+    return walls, cpus
 
 
 def heavy_imports(argv: list[str]) -> list[str]:
@@ -65,12 +72,12 @@ def main():
     repeat = 3 if args.short else args.repeat
     print(f"machine: {machine_info()}")
     print(f"load average {os.getloadavg()[0]:.2f} (1 min) over {os.cpu_count()} cores; {repeat} runs each, "
-          "wall clock s: median (best)")
+          "seconds: wall clock median (best), CPU median")
     with tempfile.TemporaryDirectory(prefix="rh-startup-") as scratch:
         for name, argv in commands(Path(scratch)).items():
-            t = wall(argv, repeat)
+            t, cpu = timed(argv, repeat)
             loads = heavy_imports(argv) if argv[1] == "-m" else []
-            print(f"  {name}: {statistics.median(t):.3f} ({min(t):.3f})"
+            print(f"  {name}: {statistics.median(t):.3f} ({min(t):.3f}), CPU {statistics.median(cpu):.3f}"
                   + (f"; loads {', '.join(loads)}" if loads else ("; loads none of the heavy packages"
                                                                    if argv[1] == "-m" else "")))
 

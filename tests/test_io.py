@@ -169,3 +169,10 @@ def test_the_csv_writer_works_in_a_forked_child(tmp_path):
     assert not hung, "the child hung at its first write"
     assert child.exitcode == 0 and queue.get(timeout=5) == "done"
     assert (tmp_path / "child.csv").read_bytes() == (tmp_path / "parent.csv").read_bytes()
+
+
+def test_duplicate_columns_are_named_before_the_cells_are_read(tmp_path):
+    path = tmp_path / "dup.csv"
+    path.write_bytes(b"pick,Fx,Fy,Fz,Fx\n\xff,1,2,3,4\n")
+    with pytest.raises(InputError, match="dup.csv: duplicate column"):
+        read_table(path, "pick forces")

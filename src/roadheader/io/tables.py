@@ -317,14 +317,14 @@ def read_table(path: str | Path, what: str) -> pa.Table:
         names = table.column_names  # pyarrow decodes them here
     except UnicodeDecodeError:
         raise InputError(f"{source}: line 1: the column names are not UTF-8 text; give {what}") from None
-    for name in names:
-        if pa.types.is_binary(table[name].type) or pa.types.is_large_binary(table[name].type):
-            cells = table[name].to_pylist()  # bytes: the cells of a text column that are not all UTF-8
-            row = next((i for i, b in enumerate(cells) if b is not None and not _is_utf8(b)), 0)
-            raise InputError(f"{source}: row {row + 1}, column {name}: {cells[row]!r:.40} is not UTF-8 text")
     dupes = sorted({n for n in names if names.count(n) > 1})
     if dupes:
         raise InputError(f"{source}: duplicate column(s) {', '.join(dupes)}; each name once")
+    for name, col in zip(names, table.columns):
+        if pa.types.is_binary(col.type) or pa.types.is_large_binary(col.type):
+            cells = col.to_pylist()  # bytes: the cells of a text column that are not all UTF-8
+            row = next((i for i, b in enumerate(cells) if b is not None and not _is_utf8(b)), 0)
+            raise InputError(f"{source}: row {row + 1}, column {name}: {cells[row]!r:.40} is not UTF-8 text")
     return table
 
 
