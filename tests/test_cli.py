@@ -1,8 +1,10 @@
 """The command line end to end: simulate, fk, machine show, and every bad input (one line, status 2, no output)."""
 
 import csv
+import signal
 import subprocess
 import sys
+import time
 
 import numpy as np
 import pytest
@@ -347,6 +349,38 @@ def test_machine_show_picks_csv_and_figures(capsys, tmp_path):
     assert header == ["pick", "r1_x", "r1_y", "r1_z", "radius", "angle", "axis_x", "axis_y", "axis_z", "tip_angle"]
     assert len(rows) == 72 and rows[0][0] == "L1-P01-right" and rows[-1][0] == "L3-P12-left"
     assert listing(tmp_path / "fig") == ["head_3d.png", "head_layout.png"]
+    # It says what it wrote, after the description.
+    assert out.splitlines()[-2:] == [
+        f"wrote {tmp_path / 'p.csv'}: 72 picks (name, r1, radius, angle, axis, tip angle)",
+        f"wrote 2 files into {tmp_path / 'fig'}: head_layout.png, head_3d.png"]
+
+
+def test_every_command_says_what_it_wrote(capsys, tmp_path):
+    """fk and ik name the file, its rows and its size; a command that writes nothing prints no 'wrote'."""
+    states = write_states(tmp_path, "H,l_Y,l_S\n0,2100,1538\n10,2110,1540\n")
+    code, out, err = run(capsys, "fk", "-m", "transverse-72", "--states", str(states), "--out", str(tmp_path / "o.csv"))
+    assert code == 0, err
+    size = (tmp_path / "o.csv").stat().st_size
+    assert out == f"wrote {tmp_path / 'o.csv'}: 144 rows (2 states x 72 pick(s)), {size / 1e3:.3g} kB\n"
+    targets = write_states(tmp_path, "x,y,z\n4300,1800,-900\n", name="targets.csv")
+    code, out, err = run(capsys, "ik", "-m", "transverse-72", "--targets", str(targets), "--out", str(tmp_path / "i.csv"))
+    assert code == 0, err
+    assert out.startswith(f"wrote {tmp_path / 'i.csv'}: 1 rows of actuator states (fk input), ") and out.endswith(" B\n")
+    code, out, _ = run(capsys, "machine", "show")
+    assert code == 0 and "wrote" not in out
+
+
+def test_help_texts_state_what_the_commands_do(capsys):
+    """plan's help describes the planner as it is, and the defaults the help states are the code's."""
+    from roadheader.cutting.surface import DEFAULT_RESOLUTION
+    from roadheader.runs.plan import PARQUET_ABOVE_ROWS
+
+    code, out, _ = run(capsys, "plan", "--help")
+    text = " ".join(out.split())
+    assert code == 0 and "S-shaped" not in text and "no over-cut" in text and "TOPP-RA" in text
+    assert f"more than {PARQUET_ABOVE_ROWS:,} rows".replace(",", " ") in text
+    code, out, _ = run(capsys, "loads", "--help")
+    assert f"[default: {DEFAULT_RESOLUTION:g}]" in " ".join(out.split())
 
 
 # ---------------------------------------------------------------- ik, coverage, plan
@@ -387,11 +421,18 @@ def test_coverage_and_plan_commands(capsys, tmp_path):
     assert "reaches 100.000%" in out and "beyond the line (reach, not cut" in out and "over-cut" in out
     assert "over-cuts" not in out                   # reach beyond the line is not an over-cut
     assert listing(tmp_path / "c") == ["coverage.csv", "coverage_face.png", "coverage_side.png"]
+    lines = out.splitlines()
+    assert lines[0].startswith("coverage of rect-4.5x3.5 (preset rect-4.5x3.5) by transverse-72")  # a header first
+    assert lines[-1] == f"  wrote 3 files into {tmp_path / 'c'}: coverage_face.png, coverage_side.png, coverage.csv"
     code, out, err = run(capsys, "plan", "-m", "transverse-72", "--section", "rect-4.5x3.5", "--out", str(tmp_path / "p"))
     assert code == 0, err
     assert "cutting time" in out and "plain S-sweep" in out and "over-cut 0.0000 m^2" in out
-    names = {p.name for p in (tmp_path / "p").iterdir()}
-    assert {"setpoints.csv", "waypoints.csv", "results.csv", "plan_face.png", "coverage.csv"} <= names
+    names = listing(tmp_path / "p")
+    # A run this large (6 500 states x 72 picks) is Parquet by default, and says so with its size.
+    assert {"setpoints.csv", "waypoints.csv", "results.parquet", "plan_face.png", "coverage.csv"} <= set(names)
+    wrote = out.splitlines()[-1]
+    assert wrote.startswith(f"  wrote {len(names)} files into {tmp_path / 'p'}: setpoints.csv, ") and \
+        "results.parquet" in wrote and " MB (Parquet: more than 100 000 rows; --format csv for CSV)" in wrote
     assert run(capsys, "fk", "-m", "transverse-72", "--states", str(tmp_path / "p" / "setpoints.csv"),
                "--out", str(tmp_path / "fk.parquet"))[0] == 0
     code, _, err = run(capsys, "plan", "-m", "paper-2016", "--section", "rect-4.5x3.5", "--out", str(tmp_path / "q"))
@@ -435,3 +476,75 @@ def test_streamed_output_in_small_chunks_equals_one_chunk(capsys, tmp_path, monk
         import pyarrow.parquet as pq
         assert pq.read_table(a).equals(pq.read_table(b))
     assert (tmp_path / "one" / "pick_extremes.csv").read_bytes() == (tmp_path / "many" / "pick_extremes.csv").read_bytes()
+
+
+# ---------------------------------------------------------------- signals
+
+def _staged(directory):
+    return [p for p in directory.iterdir() if p.name.endswith(".partial")]
+
+
+@pytest.mark.parametrize("sig, status, line, twice", [(signal.SIGINT, 130, "error: interrupted", False),
+                                                      (signal.SIGINT, 130, "error: interrupted", True),
+                                                      (signal.SIGTERM, 143, "error: terminated", True)])
+def test_a_signal_mid_run_exits_with_its_status_and_leaves_nothing(tmp_path, sig, status, line, twice):
+    """The contract of roadheader.cli: once main runs, the first SIGINT/SIGTERM is the exit status 130/143 after
+    one error line, whatever the run is doing, and a second one (a double Ctrl-C) does not cut the cleanup
+    short or kill the process by the signal."""
+    proc = subprocess.Popen([sys.executable, "-m", "roadheader", "simulate", "-m", "transverse-72", "--dt", "0.001",
+                             "--no-figures", "--out", str(tmp_path / "o")], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 120
+    while not _staged(tmp_path) and time.time() < deadline and proc.poll() is None:
+        time.sleep(0.02)
+    time.sleep(0.2)
+    proc.send_signal(sig)
+    if twice:
+        time.sleep(0.01)
+        proc.send_signal(sig)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == status and err.strip().splitlines()[-1] == line, err
+    assert "Traceback" not in err and list(tmp_path.iterdir()) == []
+
+
+def test_ctrl_c_while_a_command_imports_is_one_line(tmp_path):
+    """A KeyboardInterrupt inside a command (here while simulate imports numba) is the one line, status 130: click
+    does not add its empty line."""
+    code = ("import builtins; real = builtins.__import__\n"
+            "def imp(name, *a, **k):\n"
+            "    if name == 'numba': raise KeyboardInterrupt\n"
+            "    return real(name, *a, **k)\n"
+            "builtins.__import__ = imp\n"
+            "from roadheader.cli import main; main(['simulate', '--no-figures', '--out', 'never'])\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    assert proc.returncode == 130 and proc.stderr == "error: interrupted\n" and proc.stdout == ""
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_main_gives_a_caller_its_signal_handlers_back(capsys):
+    before = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
+    assert run(capsys, "--version")[0] == 0
+    assert (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)) == before
+
+
+# ---------------------------------------------------------------- loads: inputs the same in every format
+
+def test_loads_keeps_the_input_cells_whatever_the_format(capsys, tmp_path):
+    """head_loads.csv is CSV in every run: its input columns are the cells of the states file verbatim (``+5``
+    stays ``+5``) whether the pick table is CSV or Parquet; Parquet holds the numbers as numbers."""
+    import pyarrow.parquet as pq
+
+    rows = [f"{0.01 * i:.2f},+5,{2096 + i},1.538e3,note {i},2.1" for i in range(30)]
+    states = write_states(tmp_path, "t,H,l_Y,l_S,label,omega3\n" + "\n".join(rows) + "\n")
+    for fmt in ("csv", "parquet"):
+        code, _, err = run(capsys, "loads", "-m", "transverse-72", "--states", str(states), "-r", "sandstone-60",
+                           "--no-figures", "--format", fmt, "-o", str(tmp_path / fmt))
+        assert code == 0, err
+    assert (tmp_path / "csv" / "head_loads.csv").read_bytes() == (tmp_path / "parquet" / "head_loads.csv").read_bytes()
+    header, head = read(tmp_path / "csv" / "head_loads.csv")
+    assert header[:6] == ["t", "H", "l_Y", "l_S", "label", "omega3"] and head[0][:6] == ["0.00", "+5", "2096", "1.538e3",
+                                                                                       "note 0", "2.1"]
+    _, picks = read(tmp_path / "csv" / "pick_loads.csv")
+    assert picks[0][:6] == head[0][:6]
+    table = pq.read_table(tmp_path / "parquet" / "pick_loads.parquet")
+    assert table["H"][0].as_py() == 5.0 and table["l_S"][0].as_py() == 1538.0 and table["label"][0].as_py() == "note 0"

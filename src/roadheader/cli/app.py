@@ -6,16 +6,12 @@ import contextlib
 import math
 import os
 import sys
-from pathlib import Path
 
 import click
 
 from .. import __version__
-from ..errors import RoadheaderError, RowError, one_line
 
 PRESET = "paper-2016"
-#: Runs with more rows than this show a progress bar.
-PROGRESS_MIN_ROWS = 2_000_000
 
 
 class FiniteFloat(click.ParamType):
@@ -36,24 +32,18 @@ class FiniteFloat(click.ParamType):
         return x
 
 
+def one_line(text: str) -> str:
+    from ..errors import one_line as escaped  # errors loads NumPy: not before a command needs it (--help does not)
+
+    return escaped(text)
+
+
 def warn(message: str) -> None:
     click.echo(f"warning: {one_line(message)}", err=True)
 
 
 def echo(line: str) -> None:
     click.echo(line)
-
-
-def in_row(exc: RowError, path: Path) -> RowError:
-    """The row-level error located in the CSV it came from (rows from 1 after the header, and the line)."""
-    return exc.relocated(f"{path}: row {exc.index + 1} (line {exc.index + 2}): ", exc.index)
-
-
-def warn_bad_rows(path: Path, bad, issues, what: str) -> None:
-    """With --keep-going: count the bad rows and show the first one's error."""
-    if bad.any():
-        first = min((err for _, err in issues), key=lambda err: err.index)
-        warn(f"{path}: {int(bad.sum())} of {len(bad)} {what} (first: row {first.index + 1}: {first})")
 
 
 @contextlib.contextmanager
@@ -77,14 +67,16 @@ def progress(n: int, label: str, show: bool):
             bars[0].__exit__(None, None, None)
 
 
-def threads_used(requested: int) -> int:
-    """The threads the kernel uses for ``--threads N``, with a warning when fewer than asked."""
-    from ..runs.simulate import effective_threads
+def perform(job, request) -> None:
+    """Run ``job`` on ``request`` (:func:`roadheader.runs.job.execute`, with the progress bar) and print what it
+    says: its lines on stdout, its warnings on stderr."""
+    from ..runs.job import execute
 
-    used = effective_threads(requested)
-    if used < requested:
-        warn(f"--threads {requested}: this machine gives the kernel {used} thread(s); using {used}")
-    return used
+    outcome = execute(job, request, progress)
+    for line in outcome.lines:
+        echo(line)
+    for message in outcome.warnings:
+        warn(message)
 
 
 machine_option = click.option("--machine", "-m", "machine_spec", default=PRESET, show_default=True,
@@ -99,7 +91,22 @@ format_option = click.option("--format", "fmt", type=click.Choice(("csv", "parqu
                              show_default=True, help="Format of the large tables: CSV or Parquet.")
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+class Interrupted(BaseException):
+    """A Ctrl-C (KeyboardInterrupt) in a command on its way past click, which would print an empty line and turn
+    it into its Abort: ``error: interrupted`` is all stderr says."""
+
+
+class _Group(click.Group):
+    """The command group; a Ctrl-C in any command leaves it as :class:`Interrupted`."""
+
+    def invoke(self, ctx):
+        try:
+            return super().invoke(ctx)
+        except KeyboardInterrupt:
+            raise Interrupted() from None
+
+
+@click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, prog_name="roadheader")
 def cli() -> None:
     """Kinematics, cutting loads and dynamics of horizontal-axis roadheaders (Bai, Ma, Ge 2016, as
@@ -116,9 +123,8 @@ def _usage(exc: click.UsageError) -> str:
 
 
 def run(argv: list[str] | None = None) -> int:
-    """Run the command line ``argv``; returns the exit status (module docstring of :mod:`roadheader.cli`)."""
-    from . import commands  # noqa: F401 -- registers every command on the group
-
+    """Run the command line ``argv`` on the group (its commands registered by :mod:`.commands`); returns the
+    exit status (module docstring of :mod:`roadheader.cli`)."""
     try:
         status = cli.main(args=argv, prog_name="roadheader", standalone_mode=False)
     except click.exceptions.NoArgsIsHelpError as exc:
@@ -129,14 +135,17 @@ def run(argv: list[str] | None = None) -> int:
         return 2
     except click.exceptions.Exit as exc:
         return exc.exit_code
-    except click.Abort:
-        click.echo("error: interrupted", err=True)
+    except (Interrupted, click.Abort):  # a Ctrl-C in a command (main prints the line), or at a prompt
         return 130
-    except RoadheaderError as exc:
-        click.echo(f"error: {one_line(str(exc))}", err=True)
-        return 2
     except OSError as exc:
         where = f"{exc.filename}: " if exc.filename else ""
         click.echo(f"error: {one_line(where + (exc.strerror or str(exc)))}", err=True)
+        return 2
+    except Exception as exc:
+        from ..errors import RoadheaderError
+
+        if not isinstance(exc, RoadheaderError):
+            raise
+        click.echo(f"error: {one_line(str(exc))}", err=True)
         return 2
     return status if isinstance(status, int) else 0

@@ -20,11 +20,15 @@ import pyarrow as pa
 from ..cutting.rock import Rock
 from ..dynamics.inverse import OUTPUT_NAMES, dynamics_of, from_kinematics
 from ..errors import InputError, RowError
-from ..io.tables import TableWriter, numeric_column, read_table
+from ..io.loaders import load_machine, load_rock
+from ..io.staging import Outputs
+from ..io.tables import TableWriter, numeric_column, output_format, read_table
 from ..kinematics.forward import forward
 from ..model.machine import Machine, centre_machine
 from ..motion.scenario import Scenario
 from ..motion.source import StateSource, state_columns
+from .job import Outcome, Progress, size_text, threads_used
+from .loads import Inputs, loads_lines, read_states, write_loads
 from .outputs import EveryKth, require_finite
 
 #: The figures draw at most this many states (every k-th); the table keeps every state.
@@ -36,7 +40,6 @@ PEAKS = ("F_H", "F_Y", "p_Y", "F_S", "T3", "P_H", "P_Y", "P_S", "P_3")
 SPLIT = ("F_H", "F_Y", "F_S", "T3")
 PARTS = ("gravity", "inertia", "cutting")
 
-Inputs = Callable[[int, int], dict[str, object]]
 
 
 @dataclass
@@ -144,7 +147,7 @@ def read_pick_forces(path: Path, machine: Machine, n_states: int) -> np.ndarray:
     return F.reshape(n_states, p, 3)
 
 
-def state_chunks(machine: Machine, source: StateSource, inputs: Inputs | None, solver: str, threads: int,
+def state_chunks(machine: Machine, source: StateSource, inputs: Inputs | None, fmt: str, solver: str, threads: int,
                  chunk_states: int = CHUNK_STATES) -> Iterator[tuple[int, dict, np.ndarray | None, object]]:
     """The states of a run without cutting, chunk by chunk: ``(lo, inputs, t, kinematics)``."""
     for lo in range(0, source.n_states, chunk_states):
@@ -156,7 +159,7 @@ def state_chunks(machine: Machine, source: StateSource, inputs: Inputs | None, s
             raise exc.relocated(source.where(lo + exc.index), lo + exc.index) from None
         except InputError as exc:
             raise exc.located(f"{source.name}: ") from None
-        given = inputs(lo, hi) if inputs is not None else state_columns(t, cols)
+        given = inputs(lo, hi, fmt) if inputs is not None else state_columns(t, cols)
         yield lo, given, t, res
 
 
@@ -187,15 +190,58 @@ def write_dynamics(path: Path, shown: str, machine: Machine, states: Scenario | 
             lo = 0
             for chunk in run:
                 n = chunk.t.size
-                dyn.add(inputs(lo, lo + n) if inputs is not None else chunk.inputs(), chunk.t, chunk.result,
+                dyn.add(inputs(lo, lo + n, fmt) if inputs is not None else chunk.inputs(), chunk.t, chunk.result,
                         wrench=chunk.wrench)
                 lo += n
         else:
-            for lo, given, t, res in state_chunks(machine, source, inputs, solver, threads):
+            for lo, given, t, res in state_chunks(machine, source, inputs, fmt, solver, threads):
                 F = None if pick_forces is None else pick_forces[lo:lo + res.n_states]
                 dyn.add(given, t if has_t else None, res, F)
     return dyn.finish(figures)
 
+
+
+@dataclass(frozen=True)
+class DynamicsRequest:
+    """``roadheader dynamics``: the machine (file or preset), the states (a ``scenario`` file or preset, or a
+    ``states`` CSV), the pick forces (cut from ``rock``, read from ``pick_forces``, or none), the output table
+    (its figures beside it, ``<stem>_forces.png``, ``<stem>_power.png``) and the options."""
+
+    machine: str
+    out: Path
+    scenario: str | None = None
+    states: Path | None = None
+    pick_forces: Path | None = None
+    rock: str | None = None
+    fmt: str | None = None
+    figures: bool = True
+    solver: str = "closed-form"
+    threads: int = 1
+
+
+def dynamics_job(req: DynamicsRequest, out: Outputs, progress: Progress) -> Outcome:
+    """The actuator loads of the states into ``req.out`` and its figures (staged through ``out``)."""
+    if req.pick_forces is not None and req.rock is not None:
+        raise InputError("give --pick-forces or --rock, not both")
+    fmt = output_format(req.out, req.fmt)
+    machine = load_machine(req.machine)
+    rock = load_rock(req.rock) if req.rock is not None else None
+    done = Outcome()
+    states, inputs, name, n = read_states(req.scenario, req.states, rock is not None, done.warnings)
+    forces = read_pick_forces(req.pick_forces, machine, n) if req.pick_forces is not None else None
+    threads = threads_used(req.threads, done.warnings)
+    shown = {k: req.out.parent / f"{req.out.stem}_{k}.png" for k in FIGURES} if req.figures else {}
+    target = out.file(req.out)
+    pictures = {k: out.file(path) for k, path in shown.items()} if req.figures else None
+    report = write_dynamics(target, str(req.out), machine, states, fmt, pick_forces=forces, rock=rock, inputs=inputs,
+                            name=name, figures=pictures, threads=threads, solver=req.solver)
+    source = f"from cutting {rock.name}" if rock is not None else str(req.pick_forces) if req.pick_forces else "none"
+    done.lines.append(f"machine {machine.name} ({machine.source}); states {name}; pick forces {source}")
+    done.lines += dynamics_lines(report)
+    done.lines.append(f"  wrote {req.out} ({report.n_states} rows, {size_text(target.stat().st_size)})"
+                      + (f" and {', '.join(str(p) for p in shown.values())}" if shown else ""))
+    done.report = report
+    return done
 
 
 def dynamics_lines(report: DynamicsReport) -> list[str]:
@@ -227,8 +273,6 @@ class Costs:
 def write_costs(directory: Path, machine: Machine, scenario: Scenario, rock: Rock | None, with_dynamics: bool,
                 fmt: str, *, figures: bool = True, threads: int = 1, solver: str = "closed-form") -> Costs:
     """The loads (with a ``rock``) and the dynamics (``with_dynamics``) of a simulate run, into ``directory``."""
-    from .loads import loads_lines, write_loads
-
     costs = Costs([], [], [])
     dyn = None
     if with_dynamics:
@@ -243,7 +287,7 @@ def write_costs(directory: Path, machine: Machine, scenario: Scenario, rock: Roc
             costs.warnings += report.summary.warnings
             costs.files += report.files
         elif dyn is not None:
-            for _, given, t, res in state_chunks(machine, StateSource(scenario), None, solver, threads):
+            for _, given, t, res in state_chunks(machine, StateSource(scenario), None, fmt, solver, threads):
                 dyn.add(given, t, res, None)
     if dyn is not None:
         paths = {k: directory / f"dynamics_{k}.png" for k in FIGURES} if figures else None

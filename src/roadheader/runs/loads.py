@@ -20,10 +20,13 @@ from ..cutting.loads import LoadsChunk, LoadsRun, LoadsSummary, pick_angles
 from ..cutting.rock import Rock
 from ..cutting.surface import BYTES_PER_CELL, DEFAULT_RESOLUTION
 from ..errors import InputError
-from ..io.tables import CsvTable, TableWriter, write_table
+from ..io.loaders import load_machine, load_rock, load_scenario
+from ..io.staging import Outputs
+from ..io.tables import CsvTable, TableWriter, read_table_csv, write_table
 from ..kinematics.forward import STATE_NAMES
 from ..model.machine import Machine
 from ..motion.scenario import Scenario
+from .job import PROGRESS_MIN_ROWS, Outcome, Progress as ProgressChannel, threads_used
 from .outputs import EveryKth, pick_column, repeat_per_pick, require_finite
 
 #: The figures draw at most this many states (every k-th); the tables keep every state.
@@ -34,6 +37,8 @@ HEAD_COLUMNS = ("T3_cut", "P_cut", "n_cutting", "dV", "V")
 
 Progress = Callable[[int], None]
 Consumer = Callable[[LoadsChunk], None]
+#: The input columns of a states file: ``inputs(lo, hi, fmt)`` for rows lo .. hi - 1 of a table in ``fmt``.
+Inputs = Callable[[int, int, str], dict[str, object]]
 
 
 @dataclass
@@ -73,16 +78,68 @@ class _Sample:
         return LoadsSample(*cat, decimated=self.every.thinned)
 
 
-def table_inputs(table: CsvTable, fmt: str) -> Callable[[int, int], dict[str, object]]:
-    """The input columns of a states file for rows ``lo .. hi - 1``: every cell verbatim in CSV, the numeric
-    columns as numbers in Parquet (as ``fk`` writes them)."""
-    columns = {}
-    for name in table.header:
-        numbers = table.as_numbers(name) if fmt == "parquet" else None
-        columns[name] = numbers if numbers is not None else np.array(table.column(name), dtype=object)
+@dataclass(frozen=True)
+class LoadsRequest:
+    """``roadheader loads``: the machine and rock (files or presets), the states (a ``scenario`` file or preset,
+    or a ``states`` CSV with t), the output directory and the options; ``resolution`` None is
+    :data:`~roadheader.cutting.surface.DEFAULT_RESOLUTION`."""
 
-    def rows(lo: int, hi: int) -> dict[str, object]:
-        return {k: (v[lo:hi] if v.dtype != object else list(v[lo:hi])) for k, v in columns.items()}
+    machine: str
+    rock: str
+    out: Path
+    scenario: str | None = None
+    states: Path | None = None
+    fmt: str = "csv"
+    resolution: float | None = None
+    figures: bool = True
+    solver: str = "closed-form"
+    threads: int = 1
+
+
+def read_states(scenario: str | None, states: Path | None, need_t: bool, warnings: list[str]):
+    """The states of a run from a scenario (file or preset) or a states CSV: ``(states, inputs, name, n)`` with
+    ``inputs`` the CSV's own columns (:func:`table_inputs`; None for a scenario)."""
+    if (scenario is None) == (states is None):
+        raise InputError("give one of --scenario or --states")
+    if states is not None:
+        table = read_table_csv(states, required=("t",) if need_t else (), numeric=STATE_NAMES + ("t",),
+                               what="actuator states")
+        warnings += table.warnings
+        return table_states(table, need_t=need_t), table_inputs(table), str(states), table.n_rows
+    run = load_scenario(scenario)
+    return run, None, run.source, run.n_states
+
+
+def loads_job(req: LoadsRequest, out: Outputs, progress: ProgressChannel) -> Outcome:
+    """Cut ``req.rock`` along the states into ``req.out`` (staged through ``out``)."""
+    machine, rock = load_machine(req.machine), load_rock(req.rock)
+    done = Outcome()
+    states, inputs, name, n = read_states(req.scenario, req.states, True, done.warnings)
+    threads = threads_used(req.threads, done.warnings)
+    tmp = out.directory(req.out)
+    with progress(n, "cutting", n * machine.n_picks > PROGRESS_MIN_ROWS) as bar:
+        report = write_loads(tmp, machine, states, rock, req.fmt, resolution=req.resolution or DEFAULT_RESOLUTION,
+                             inputs=inputs, name=name, figures=req.figures, threads=threads, solver=req.solver,
+                             progress=bar)
+    done.lines.append(f"machine {machine.name} ({machine.source}); states {name}")
+    done.lines += loads_lines(report)
+    done.lines.append(f"  wrote {len(report.files)} files into {req.out}: " + ", ".join(report.files))
+    done.lines += [f"note: {note}" for note in rock.notes]
+    done.warnings += report.summary.warnings
+    done.report = report
+    return done
+
+
+def table_inputs(table: CsvTable) -> Inputs:
+    """The input columns of a states file for rows ``lo .. hi - 1`` of a table in format ``fmt``: every cell
+    verbatim in CSV, the numeric columns as numbers in Parquet (as ``fk`` writes them).  So a run's CSV tables
+    are the same whatever its ``--format`` (head_loads.csv beside pick_loads.parquet keeps ``+5`` as ``+5``)."""
+    text = {name: np.array(table.column(name), dtype=object) for name in table.header}
+    numbers = {name: table.as_numbers(name) for name in table.header}
+
+    def rows(lo: int, hi: int, fmt: str) -> dict[str, object]:
+        return {k: (numbers[k][lo:hi] if fmt == "parquet" and numbers[k] is not None else list(v[lo:hi]))
+                for k, v in text.items()}
 
     return rows
 
@@ -97,11 +154,11 @@ def table_states(table: CsvTable, need_t: bool = True) -> dict[str, np.ndarray]:
 
 
 def write_loads(directory: Path, machine: Machine, states: Scenario | Mapping[str, object], rock: Rock, fmt: str,
-                *, resolution: float = DEFAULT_RESOLUTION, inputs: Callable[[int, int], dict] | None = None,
+                *, resolution: float = DEFAULT_RESOLUTION, inputs: Inputs | None = None,
                 name: str = "(states)", figures: bool = True, threads: int = 1, solver: str = "closed-form",
                 progress: Progress | None = None, consumer: Consumer | None = None) -> LoadsReport:
     """Stream a cutting run into ``directory`` (a staged directory): the tables and figures of the module
-    docstring.  ``inputs(lo, hi)`` gives the input columns written before the loads (default: ``t`` and the
+    docstring.  ``inputs(lo, hi, fmt)`` gives the input columns written before the loads (default: ``t`` and the
     actuator states); ``consumer`` is shown every chunk (the dynamics job rides along); ``progress(n)`` is
     told of every ``n`` states done."""
     try:
@@ -126,8 +183,8 @@ def write_loads(directory: Path, machine: Machine, states: Scenario | Mapping[st
             if chunk is None:
                 break
             n = chunk.t.size
-            given = inputs(lo, lo + n) if inputs is not None else chunk.inputs()
-            head = {**given, "T3_cut": chunk.T3_cut, "P_cut": chunk.P_cut, "n_cutting": chunk.n_cutting,
+            given = inputs(lo, lo + n, fmt) if inputs is not None else chunk.inputs()
+            head = {**(inputs(lo, lo + n, "csv") if inputs is not None else given), "T3_cut": chunk.T3_cut, "P_cut": chunk.P_cut, "n_cutting": chunk.n_cutting,
                     "dV": chunk.dV, "V": chunk.V}
             where = lambda i, base=lo: run.source.where(base + i)  # noqa: E731
             require_finite(head, 1, where)
