@@ -7,7 +7,6 @@ from pathlib import Path
 
 import click
 
-from ..io.loaders import load_study
 from .app import cli, echo, warn
 
 
@@ -26,11 +25,12 @@ from .app import cli, echo, warn
 def sweep_cmd(study_spec: str, out_dir: Path, workers: int | None, scheduler: str | None, scheduler_file: str | None,
               force: bool, figures: bool) -> None:
     """Run a design study (a TOML file or preset, e.g. lacing-72): every design's metrics, one row each in
-    DIR/sweep.parquet.
+    DIR/sweep.parquet.  A study file without a name is named by its file name (lacing.study.toml: lacing).
 
     Without --scheduler/--scheduler-file (or DASK_SCHEDULER_ADDRESS) the study runs on a local Dask cluster.
     """
     from ..runs.sweep import failure_warning, sweep_job, sweep_lines
+    from ..sweeps.study import load_study
 
     study = load_study(study_spec)
     bar = None

@@ -39,10 +39,3 @@ def load_rock(spec: str | Path) -> Rock:
     data, source, _ = read_toml(spec, "rock")
     return rock_from_file_data(data, source)
 
-
-def load_study(spec: str | Path):
-    """A study TOML file, or a preset by name (``lacing-72``): a :class:`~roadheader.sweeps.study.Study`."""
-    from .schemas.study import study_from_file_data
-
-    data, source, is_preset = read_toml(spec, "study")
-    return study_from_file_data(data, source, None if is_preset else Path(spec).parent)

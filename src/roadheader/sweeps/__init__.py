@@ -12,14 +12,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .study import Study
-
-
-def load_study(spec: str | Path) -> Study:
-    """A study TOML file, or a preset by name (``lacing-72``)."""
-    from ..io.loaders import load_study as load
-
-    return load(spec)
+from .study import Study, load_study
 
 
 def sweep(study: Study | str | Path, client=None, *, out: str | Path | None = None, workers: int | None = None,

@@ -44,8 +44,8 @@ METRICS = {
     "peak_T3": Metric("N m", dynamics=True), "coverage": Metric("-", lower_is_better=False, section=True),
     "cutting_time": Metric("s"),
 }
-_SUMMARY = {"specific_energy": "specific_energy", "torque_mean": "torque_mean", "torque_peak": "torque_peak",
-            "torque_fluctuation": "torque_fluctuation", "power_peak": "power_peak", "volume": "volume"}
+#: The metrics that are the loads summary's attributes of the same name.
+_SUMMARY = ("specific_energy", "torque_mean", "torque_peak", "torque_fluctuation", "power_peak", "volume")
 _PEAKS = {"peak_F_Y": "F_Y", "peak_p_Y": "p_Y", "peak_F_H": "F_H", "peak_F_S": "F_S", "peak_T3": "T3"}
 
 
@@ -91,7 +91,7 @@ def evaluate(metrics, machine, scenario, rock, section=None) -> tuple[dict[str, 
     s = run.summary
     for m in metrics:
         if m in _SUMMARY:
-            out[m] = float(getattr(s, _SUMMARY[m]))
+            out[m] = float(getattr(s, m))
         elif m == "peak_pick_force":
             out[m] = float(s.pick_F_peak.max())
         elif m in _PEAKS:

@@ -19,6 +19,7 @@ import itertools
 import json
 import re
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -248,3 +249,21 @@ class Study:
             label = ", ".join(f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}" for k, v in mine.items())
             out[kind] = (data, f"{source} with {label}", where)
         return out
+
+
+def study_from_file_data(data: dict, source: str, base: Path | None = None) -> Study:
+    """The study of a parsed study file (:mod:`roadheader.io.schemas.study`); ``source`` names it in errors,
+    ``base`` is the directory its file paths are relative to (None for a preset)."""
+    from ..io.schemas.study import study_file_data
+    from ..io.tomlfile import build
+
+    fields = study_file_data(data, source, base)
+    return build(lambda: Study(**fields), source)
+
+
+def load_study(spec: str | Path) -> Study:
+    """A study TOML file, or a preset by name (``lacing-72``)."""
+    from ..io.tomlfile import read_toml
+
+    data, source, is_preset = read_toml(spec, "study")
+    return study_from_file_data(data, source, None if is_preset else Path(spec).parent)

@@ -1,9 +1,10 @@
-"""The study file (TOML): a design study's keys, and their translation into a
-:class:`~roadheader.sweeps.study.Study`.
+"""The study file (TOML): a design study's keys, validated, and its base files read; :mod:`roadheader.sweeps`
+builds its :class:`~roadheader.sweeps.study.Study` from them (this module does not know that class: imports
+run from the sweeps down to the files).
 
 ::
 
-    name = "lacing-72"
+    name = "lacing-72"               # optional: the file's name without .study.toml / .toml
     notes = ["..."]                  # optional
     machine = "transverse-72"        # the base machine: a preset or a file (relative to this file)
     scenario = "cutting-cycle"       # the motion ... or section = "rect-4.5x3.5": each design plans its own
@@ -35,7 +36,7 @@ from typing import Any, Literal
 
 from pydantic import Field, model_validator
 
-from ..tomlfile import Strict, build, read_toml, validate
+from ..tomlfile import Strict, read_toml, validate
 
 
 class _SampleFile(Strict):
@@ -51,7 +52,7 @@ class _ReportFile(Strict):
 
 
 class _StudyFile(Strict):
-    name: str = Field(min_length=1, description="study name")
+    name: str | None = Field(None, min_length=1, description="study name (default: the file's stem)")
     notes: list[str] = Field([], description="what the study assumes, one sentence each")
     machine: str = Field(min_length=1, description="the base machine: a preset or a file")
     scenario: str | None = Field(None, min_length=1, description="the motion: a scenario preset or file")
@@ -70,11 +71,12 @@ class _StudyFile(Strict):
         return self
 
 
-def study_from_file_data(data: dict, source: str, base: Path | None):
-    """Build a :class:`~roadheader.sweeps.study.Study` from parsed TOML; ``source`` names it in errors, ``base``
-    is the directory its file paths are relative to (None for a preset)."""
-    from ...sweeps.study import Study
-
+def study_file_data(data: dict, source: str, base: Path | None) -> dict[str, Any]:
+    """The study file's validated keys with its base files read: the keyword arguments of
+    :class:`~roadheader.sweeps.study.Study` (``name``, ``bases``, ``metrics``, ``vary``, ``sample``, ``rank``,
+    ``pareto``, ``best``, ``source``, ``notes``).  ``source`` names the file in errors (its path, or ``preset
+    NAME``), ``base`` is the directory its file paths are relative to (None for a preset).  A file without
+    ``name`` is named by its file name without ``.study.toml`` (or ``.toml``)."""
     spec = validate(_StudyFile, data, source)
 
     def base_file(spec_value: str, kind: str) -> tuple[dict, str, str | None]:
@@ -88,7 +90,17 @@ def study_from_file_data(data: dict, source: str, base: Path | None):
     bases = {"machine": base_file(spec.machine, "machine"), motion: base_file(getattr(spec, motion), motion),
              "rock": base_file(spec.rock, "rock")}
     r = spec.report
-    return build(lambda: Study(spec.name, bases, tuple(spec.metrics), spec.vary,
-                               None if spec.sample is None else (spec.sample.method, spec.sample.n, spec.sample.seed),
-                               r.rank, None if r.pareto is None else tuple(r.pareto), r.best, source,
-                               tuple(spec.notes)), source)
+    return {"name": spec.name if spec.name is not None else default_name(source), "bases": bases,
+            "metrics": tuple(spec.metrics), "vary": spec.vary,
+            "sample": None if spec.sample is None else (spec.sample.method, spec.sample.n, spec.sample.seed),
+            "rank": r.rank, "pareto": None if r.pareto is None else tuple(r.pareto), "best": r.best,
+            "source": source, "notes": tuple(spec.notes)}
+
+
+def default_name(source: str) -> str:
+    """A study file's name from its path: ``lacing.study.toml`` -> ``lacing``, ``study.toml`` -> ``study``."""
+    name = Path(source).name
+    for suffix in (".study.toml", ".toml"):
+        if name.endswith(suffix) and len(name) > len(suffix):
+            return name[: -len(suffix)]
+    return name
