@@ -2,16 +2,20 @@
 processes, a worker killed mid-study, a command interrupted (SIGINT) and killed (SIGKILL) and resumed, and
 designs that are invalid or fail while they run."""
 
+import itertools
 import os
 import signal
 import subprocess
 import sys
 import time
 from importlib import resources
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 import roadheader as rh
 from roadheader.errors import InputError
@@ -240,3 +244,185 @@ def test_a_study_file_without_a_name_takes_its_file_name(tmp_path):
     named = tmp_path / "lacing.study.toml"
     named.write_text(path.read_text())
     assert rh.load_study(named).name == "lacing"
+
+
+# ------------------------------------------------------------ refused studies and options write nothing
+
+@pytest.mark.parametrize("options, content, parts", [
+    (["--scheduler", "tcp://127.0.0.1:9", "--scheduler-file", "sched.json"], "", ["--scheduler or --scheduler-file"]),
+    (["--scheduler", "tcp://127.0.0.1:9", "--connect-timeout", "1"], "", ["cannot reach", "tcp://127.0.0.1:9", "1 s"]),
+    (["--scheduler-file", "missing.json"], "", ["missing.json", "no such scheduler file"]),
+    (["--scheduler-file", "sched.json"], '{"address": 5}', ["not a scheduler file", "address"]),
+    (["--scheduler-file", "sched.json"], "", ["not a scheduler file", "address"]),
+    (["--scheduler-file", "sched.json"], "[1, 2]", ["not a scheduler file", "address"]),
+    (["--scheduler-file", "sched.json"], '{"address": "tcp://127.0.0.1:9"}', ["cannot reach", "sched.json"]),
+])
+def test_a_sweep_that_cannot_start_writes_nothing(capsys, tmp_path, monkeypatch, options, content, parts):
+    """Bad engine options, a scheduler not there (bounded wait), a missing or malformed scheduler file: one line,
+    exit 2, in a time bound, and --out untouched (also when --force would replace another study there)."""
+    options = options + (["--connect-timeout", "2"] if "--connect-timeout" not in options else [])
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "sched.json").write_text(content)
+    path = study_file(tmp_path)
+    start = time.perf_counter()
+    code, _, err = run(capsys, "sweep", str(path), "--out", str(tmp_path / "out"), *options)
+    assert_clean_error(code, err, *parts)
+    assert time.perf_counter() - start < 30
+    assert not (tmp_path / "out").exists()
+    # another study's results in --out, --force: still there after the refusal
+    other = tmp_path / "other"
+    (other / "designs").mkdir(parents=True)
+    (other / "study.json").write_text('{"name": "x", "source": "y", "identity": "z"}\n')
+    (other / "designs" / "a.parquet").write_bytes(b"kept")
+    code, _, err = run(capsys, "sweep", str(path), "--out", str(other), "--force", *options)
+    assert_clean_error(code, err, *parts)
+    assert sorted(p.name for p in other.rglob("*")) == ["a.parquet", "designs", "study.json"]
+    assert (other / "study.json").read_text().startswith('{"name": "x"')
+
+
+def test_a_sweep_without_dask_says_how_to_install_it_and_writes_nothing(capsys, tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "distributed", None)          # import distributed -> ImportError
+    code, _, err = run(capsys, "sweep", str(study_file(tmp_path)), "--out", str(tmp_path / "lacing"))
+    assert_clean_error(code, err, "pip install 'roadheader[sweep]'")
+    assert not (tmp_path / "lacing").exists()
+
+
+def test_the_readme_shows_the_install_line_where_a_study_first_needs_it():
+    text = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
+    studies = text.index("## Design studies on Dask")
+    first = text.index("roadheader sweep ", studies)
+    assert "'.[sweep]'" in text[studies:first] or "'roadheader[sweep]'" in text[studies:first]
+
+
+@pytest.mark.parametrize("kwargs, parts", [
+    ({"workers": 1.5}, ["workers = 1.5", "whole number"]),
+    ({"workers": 0}, ["workers = 0"]),
+    ({"workers": True}, ["workers = True"]),
+    ({"timeout": float("nan")}, ["timeout"]),
+    ({"out": "FILE"}, ["is a file", "directory"]),
+    ({"out": 5}, ["out = 5"]),
+])
+def test_sweep_arguments_are_checked_before_anything_starts(tmp_path, kwargs, parts):
+    (tmp_path / "FILE").write_text("x")
+    if kwargs.get("out") == "FILE":
+        kwargs = {"out": tmp_path / "FILE"}
+    with pytest.raises(InputError) as info:
+        rh.sweep(study_file(tmp_path), **kwargs)
+    for p in parts:
+        assert p in str(info.value)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["FILE", "short.scenario.toml", "study.toml"]
+
+
+# ------------------------------------------------------------ the study parser: every TOML value, any size
+
+@pytest.mark.parametrize("vary, parts", [
+    ("rock.ucs = [40.0, nan]", ["vary.rock.ucs", "nan", "finite"]),
+    ("rock.ucs = [inf]", ["vary.rock.ucs", "inf"]),
+    ("rock.ucs = [1979-05-27]", ["vary.rock.ucs", "date 1979-05-27"]),
+    ("rock.ucs = 1979-05-27T07:32:00", ["vary.rock.ucs", "datetime"]),
+    ("rock.ucs = {from = 40.0, to = nan, num = 3}", ["vary.rock.ucs", "finite"]),
+    ("rock.ucs = {from = 40.0, to = 80.0, num = 9223372036854775807}", ["num = 9223372036854775807", "at most"]),
+    ("rock.ucs = {from = 40.0, to = 80.0, num = 1000000000}", ["num = 1000000000", "at most"]),
+    ("rock.ucs = {from = 40.0, to = 80.0, num = 1000}\nrock.bts = {from = 1.0, to = 4.0, num = 1001}",
+     ["2002000 designs", "at most"]),
+    ("rock.ucs = [40.0, 40.0]", ["vary.rock.ucs", "twice"]),
+    ("rock.ucs = {from = 40.0, to = 40.0, num = 3}", ["vary.rock.ucs", "not all different"]),
+])
+def test_bad_vary_values_are_the_studys_error(tmp_path, vary, parts):
+    path = study_file(tmp_path)
+    path.write_text(path.read_text().replace("rock.ucs = [40.0, 60.0]", vary))
+    start = time.perf_counter()
+    with pytest.raises(InputError) as info:
+        rh.load_study(path)
+    assert time.perf_counter() - start < 5                 # counted, not allocated
+    message = str(info.value)
+    assert message.startswith(str(path)) and "\n" not in message
+    for p in parts:
+        assert p in message, (p, message)
+
+
+@pytest.mark.parametrize("value", ["nan", "inf", "-inf", "1979-05-27", "07:32:00", "1979-05-27T07:32:00Z"])
+def test_a_base_file_with_any_toml_value_has_design_ids(tmp_path, value):
+    """A base file's value that JSON has not (NaN, inf, dates): the study has its ids; a design that keeps the
+    value is invalid (the file's own error), one that replaces it is not."""
+    text = (resources.files("roadheader.io") / "presets" / "sandstone-60.rock.toml").read_text()
+    (tmp_path / "odd.rock.toml").write_text(text.replace("bts = 5.0", f"bts = {value}"))
+    path = study_file(tmp_path)
+    path.write_text(path.read_text().replace('rock = "sandstone-60"', 'rock = "odd.rock.toml"')
+                    .replace("rock.ucs = [40.0, 60.0]", "rock.bts = [4.0]"))
+    study = rh.load_study(path)
+    ids = [study.design_id(d) for d in study.designs()]
+    assert len(set(ids)) == 2 and all(len(i) == 16 for i in ids) and len(study.identity) == 32
+    from roadheader.sweeps.metrics import build_design
+
+    assert build_design(study.files(study.designs()[0]))[2].bts == 4.0
+    path.write_text(path.read_text().replace("rock.bts = [4.0]", "rock.ucs = [60.0]"))
+    base_only = rh.load_study(path)
+    with pytest.raises(InputError, match="bts"):
+        build_design(base_only.files(base_only.designs()[0]))
+
+
+def _toml_values():
+    scalars = (st.floats() | st.integers(-2**63, 2**63 - 1) | st.booleans() | st.text(max_size=5)
+               | st.dates() | st.times() | st.datetimes())
+    return st.recursive(scalars, lambda inner: st.lists(inner, max_size=3)
+                        | st.dictionaries(st.text(max_size=4), inner, max_size=3), max_leaves=6)
+
+
+_KEYS = st.sampled_from(["rock.ucs", "rock.bts", "machine.cutting_head.lead", "scenario.duration",
+                         "machine.geometry.r2[1]", "machine.nope", "section.x", "rock", "x.y", "rock.ucs[3]"])
+_NUMBERS = (st.floats() | st.integers(-2**63, 2**63 - 1)
+            | st.sampled_from([0, 1, 2, 3, 2**63 - 1, 10**9, 999, 1001]))
+_RANGES = st.fixed_dictionaries({"from": _NUMBERS, "to": _NUMBERS, "num": _NUMBERS | _toml_values()})
+_VARY = st.dictionaries(_KEYS, st.lists(_NUMBERS | _toml_values(), max_size=4) | _RANGES | _toml_values(),
+                        min_size=1, max_size=3)
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(vary=_VARY, sample=st.none() | st.fixed_dictionaries(
+    {"method": st.sampled_from(["latin-hypercube", "random", "grid"]), "n": _NUMBERS, "seed": _NUMBERS}),
+    name=st.none() | _toml_values())
+def test_the_study_parser_takes_any_toml(vary, sample, name):
+    """Any parsed TOML as a study file: a study whose designs have ids and files, or one InputError line;
+    never another exception, and never a grid made before it is counted."""
+    from roadheader.sweeps.study import MAX_DESIGNS, study_from_file_data
+
+    data = {"machine": "transverse-72", "scenario": "cutting-cycle", "rock": "sandstone-60",
+            "metrics": ["specific_energy"], "vary": vary}
+    if sample is not None:
+        data["sample"] = sample
+    if name is not None:
+        data["name"] = name
+    try:
+        study = study_from_file_data(data, "fuzz.study.toml")
+    except InputError as exc:
+        assert "\n" not in str(exc) and str(exc).startswith("fuzz.study.toml")
+        return
+    assert 1 <= study.n_designs <= MAX_DESIGNS and study.name
+    first = list(itertools.islice(study.iter_designs(), 3))
+    assert all(len(study.design_id(p)) == 16 for p in first) and len(study.identity) == 32
+    for p in first:
+        try:
+            study.files(p)
+        except InputError as exc:
+            assert "\n" not in str(exc)
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(key=st.sampled_from(["ucs", "bts", "name", "face", "new"]), value=_toml_values(),
+       varied=st.lists(_NUMBERS, min_size=1, max_size=3))
+def test_any_base_file_value_gives_ids_or_the_studys_error(key, value, varied):
+    """A base file holding any TOML value, a varied value of any number: ids for every design, or one line."""
+    from roadheader.io.tomlfile import read_toml
+    from roadheader.sweeps.study import Study
+
+    bases = {kind: (read_toml(spec, kind)[0], f"preset {spec}", None) for kind, spec in
+             (("machine", "transverse-72"), ("scenario", "cutting-cycle"), ("rock", "sandstone-60"))}
+    bases["rock"][0][key] = value
+    try:
+        study = Study("fuzz", bases, ("specific_energy",), {"rock.ucs": varied})
+    except InputError as exc:
+        assert "\n" not in str(exc)
+        return
+    ids = [study.design_id(p) for p in study.designs()]
+    assert len(set(ids)) == len(ids) == study.n_designs and len(study.identity) == 32

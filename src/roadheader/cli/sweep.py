@@ -20,14 +20,19 @@ from .app import cli, echo, warn
 @click.option("--scheduler", default=None, help="Address of an existing Dask scheduler (tcp://host:8786).")
 @click.option("--scheduler-file", default=None, type=click.Path(dir_okay=False),
               help="The scheduler file of an existing cluster (dask scheduler --scheduler-file F).")
+@click.option("--connect-timeout", "timeout", type=click.FloatRange(0, min_open=True), default=20.0,
+              show_default=True, help="Seconds to wait for the scheduler of --scheduler/--scheduler-file (or "
+                                      "DASK_SCHEDULER_ADDRESS) before giving up.")
 @click.option("--force", is_flag=True, help="Replace another study's results in --out.")
 @click.option("--figures/--no-figures", default=True, show_default=True, help="Draw sweep.png and pareto.png.")
 def sweep_cmd(study_spec: str, out_dir: Path, workers: int | None, scheduler: str | None, scheduler_file: str | None,
-              force: bool, figures: bool) -> None:
+              timeout: float, force: bool, figures: bool) -> None:
     """Run a design study (a TOML file or preset, e.g. lacing-72): every design's metrics, one row each in
     DIR/sweep.parquet.  A study file without a name is named by its file name (lacing.study.toml: lacing).
 
     Without --scheduler/--scheduler-file (or DASK_SCHEDULER_ADDRESS) the study runs on a local Dask cluster.
+    Nothing is written into DIR until the cluster is up; a run interrupted after that resumes.  Needs the
+    sweep extra: pip install 'roadheader[sweep]'.
     """
     from ..runs.sweep import failure_warning, sweep_job, sweep_lines
     from ..sweeps.study import load_study
@@ -52,7 +57,7 @@ def sweep_cmd(study_spec: str, out_dir: Path, workers: int | None, scheduler: st
 
     try:
         report = sweep_job(study, out_dir, workers=workers, scheduler=scheduler, scheduler_file=scheduler_file,
-                           force=force, figures=figures, on_start=on_start)
+                           timeout=timeout, force=force, figures=figures, on_start=on_start)
     finally:
         if bar is not None:
             bar.__exit__(None, None, None)

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from ..sweeps import study_section
-from ..sweeps.engine import STATUS_OK, Store, connect, run_study
+from ..sweeps.engine import CONNECT_TIMEOUT, STATUS_OK, Store, check_options, close, connect, run_study
 from ..sweeps.metrics import METRICS
 from ..sweeps.study import Study
 
@@ -33,15 +33,19 @@ class SweepReport:
 
 
 def sweep_job(study: Study, out: Path, *, workers: int | None = None, scheduler: str | None = None,
-              scheduler_file: str | None = None, force: bool = False, figures: bool = True,
+              scheduler_file: str | None = None, timeout: float = CONNECT_TIMEOUT, force: bool = False,
+              figures: bool = True,
               on_start: Callable[[int, int, str | None], Callable[[dict], None]] | None = None) -> SweepReport:
     """Run ``study`` into ``out``.  ``on_start(todo, total, dashboard)`` is called once the cluster is up and
-    returns the function told of every design done (the progress bar)."""
+    returns the function told of every design done (the progress bar).  Nothing is written before the cluster
+    is up: a refused study, option or output directory, or a cluster not reached, leaves ``out`` as it was."""
+    check_options(workers, scheduler, scheduler_file, timeout)
     store = Store(out, study, force)
     section = study_section(study)
-    done = len(store.done() & {study.design_id(p) for p in study.designs()})
-    client, cluster = connect(workers, scheduler, scheduler_file)
+    client, cluster = connect(workers, scheduler, scheduler_file, timeout)
     try:
+        store.open()
+        done = len(store.done())
         engine = (f"LocalCluster of {len(cluster.workers)} worker(s), 1 thread each" if cluster is not None
                   else f"the cluster at {client.scheduler.address} ({len(client.scheduler_info()['workers'])} "
                        "worker(s))")
@@ -51,9 +55,7 @@ def sweep_job(study: Study, out: Path, *, workers: int | None = None, scheduler:
         table = run_study(study, client, store, section, progress)
         wall = time.perf_counter() - start
     finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
+        close(client, cluster)
     names = []
     if figures and len(table):
         names = _figures(study, table, store.directory)

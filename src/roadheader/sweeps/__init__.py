@@ -12,33 +12,39 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ..errors import InputError
 from .study import Study, load_study
 
 
 def sweep(study: Study | str | Path, client=None, *, out: str | Path | None = None, workers: int | None = None,
-          force: bool = False, progress=None):
+          force: bool = False, progress=None, timeout: float = 20.0):
     """Run every design of ``study`` (a :class:`Study`, a study file or preset) and return its table, a pandas
     DataFrame in study order: ``design``, ``id``, the parameters, the metrics, ``status``, ``error``,
     ``seconds``, ``worker``.
 
     ``client``: a ``distributed.Client`` (default: a ``LocalCluster`` of ``workers`` processes, closed
-    afterwards).  ``out``: a directory to write the results to as they complete, and to resume from
-    (:mod:`~roadheader.sweeps.engine`).  ``progress(row)`` is told of every design done.
+    afterwards; or the cluster at ``DASK_SCHEDULER_ADDRESS``, waited for at most ``timeout`` s).  ``out``: a
+    directory to write the results to as they complete, and to resume from (:mod:`~roadheader.sweeps.engine`);
+    nothing is written into it before the cluster is up.  ``progress(row)`` is told of every design done.
     """
-    from .engine import Store, connect, run_study
+    from .engine import Store, check_options, close, connect, run_study
 
     study = study if isinstance(study, Study) else load_study(study)
+    check_options(workers, timeout=timeout)
+    if out is not None and (not isinstance(out, (str, Path)) or not str(out)):
+        raise InputError(f"out = {out!r:.40}: give a directory path", key="out")
     store = Store(Path(out), study, force) if out is not None else None
     section = study_section(study)
-    owned = None
-    if client is None:
-        client, owned = connect(workers)
+    made = client is None
+    if made:
+        client, cluster = connect(workers, timeout=timeout)
     try:
+        if store is not None:
+            store.open()
         return run_study(study, client, store, section, progress)
     finally:
-        if owned is not None:
-            client.close()
-            owned.close()
+        if made:
+            close(client, cluster)
 
 
 def study_section(study: Study):

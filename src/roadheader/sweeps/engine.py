@@ -2,27 +2,38 @@
 stopped.
 
 **Engine.**  :func:`connect` gives a ``distributed.Client``: to a ``LocalCluster`` on this machine (worker
-processes with one thread each), or to an existing cluster by address, scheduler file or the
-``DASK_SCHEDULER_ADDRESS`` variable (started with ``dask scheduler`` / ``dask worker``, or Dask's deployers for
-Kubernetes and HPC).  Each task builds its design from the base files' data it is sent (workers need no
-shared file system), runs it single-threaded (the compiled kernels' serial drivers: numba's threading layer is
-not entered, so concurrent tasks in one process are safe too) and returns one row.
+processes with one thread each, which ignore the terminal's Ctrl-C: the command stops them), or to an existing
+cluster by address, scheduler file or the ``DASK_SCHEDULER_ADDRESS`` variable (started with ``dask scheduler`` /
+``dask worker``, or Dask's deployers for Kubernetes and HPC), waiting at most ``timeout`` seconds for it.  The
+study is sent to every worker once; each task builds its design from it (workers need no shared file system),
+runs it single-threaded (the compiled kernels' serial drivers: numba's threading layer is not entered, so
+concurrent tasks in one process are safe too) and returns one row.  At most a window of designs (four per worker
+thread, at least :data:`MIN_WINDOW`) is submitted at a time, the next as each finishes: a study of 10^5 designs
+starts as quickly as one of ten, and the scheduler holds only the window.
 
-**Output directory.**  ``DIR/study.json`` says which study it holds (its identity hash).  Every finished design
-is written at once to ``DIR/designs/<id>.parquet`` (to a temporary name, then renamed: a kill loses at most the
-designs in flight, never half a file); ``DIR/sweep.parquet`` is all of them in study order, rewritten (the same
-way) at the end.  A run into a DIR of the same study skips the designs already there; a DIR of another study
-is an error unless ``force``, which empties it first.  A design whose files do not validate is a row with
-``status`` ``invalid``, one that raises while it runs (a stroke out of reach, a plan that fails) ``failed``,
-each with its ``error``: the study goes on.
+**Output directory.**  Nothing is written until the cluster is up: a study refused or a cluster not reached
+leaves no trace.  ``DIR/study.json`` says which study it holds (its identity hash).  The designs are written as
+they finish, those finished together into one ``DIR/designs/<id of the first>.parquet`` (to a temporary name,
+then renamed: a kill loses at most the designs in flight, never half a file); ``DIR/sweep.parquet`` is all of
+them in study order, rewritten (the same way) at the end.  A run into a DIR of the same study skips the designs
+already there; a DIR of another study is an error unless ``force``, which empties it first.  A design whose
+files do not validate is a row with ``status`` ``invalid``, one that raises while it runs (a stroke out of
+reach, a plan that fails) ``failed``, each with its ``error``: the study goes on.  A metric that cannot be
+computed for a design (a pressure without a cylinder bore) is NaN, its reason in ``error``.
 """
 
 from __future__ import annotations
 
+import contextlib
+import itertools
 import json
+import logging
+import math
 import os
+import signal
+import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import numpy as np
@@ -32,55 +43,124 @@ from .study import Study
 
 STATUS_OK, STATUS_INVALID, STATUS_FAILED = "ok", "invalid", "failed"
 STUDY_FILE, DESIGNS, TABLE = "study.json", "designs", "sweep.parquet"
+#: Seconds to wait for a scheduler (``--connect-timeout``).
+CONNECT_TIMEOUT = 20.0
+#: The fewest designs submitted at a time; the window is four per worker thread when there are more.
+MIN_WINDOW = 32
 
 
 def _require_dask():
     try:
         import distributed  # noqa: F401
     except ImportError:
-        raise InputError("sweeps run on Dask: pip install 'roadheader[sweep]' (dask, distributed, pandas)",
-                         key="dask") from None
+        raise InputError("sweeps run on Dask: pip install 'roadheader[sweep]' (in a clone: pip install "
+                         "'.[sweep]'; dask, distributed, pandas)", key="dask") from None
 
 
-def connect(workers: int | None = None, scheduler: str | None = None, scheduler_file: str | None = None):
+def _scheduler_address(scheduler_file: str) -> str:
+    """The address in a scheduler file (``dask scheduler --scheduler-file F`` writes it), read once: a file
+    that is missing is an error here, not a wait."""
+    path = Path(scheduler_file)
+    hint = "dask scheduler --scheduler-file F writes it"
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError(f"{scheduler_file}: no such scheduler file ({hint})", key="scheduler_file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"{scheduler_file}: cannot read the scheduler file: {exc}", key="scheduler_file") from None
+    try:
+        info = json.loads(text)
+    except ValueError:
+        info = None
+    address = info.get("address") if isinstance(info, dict) else None
+    if not isinstance(address, str) or "://" not in address:
+        raise InputError(f"{scheduler_file}: not a scheduler file: no \"address\" of a scheduler "
+                         f"(tcp://host:port) in it ({hint})", key="scheduler_file")
+    return address
+
+
+def check_options(workers=None, scheduler: str | None = None, scheduler_file: str | None = None,
+                  timeout: float = CONNECT_TIMEOUT) -> None:
+    """The engine's options, checked before anything starts."""
+    if scheduler and scheduler_file:
+        raise InputError("give --scheduler or --scheduler-file, not both", key="scheduler")
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise InputError(f"workers = {workers!r:.40}: give a whole number of worker processes >= 1", key="workers")
+    if isinstance(timeout, bool) or not isinstance(timeout, (int, float)) or not math.isfinite(timeout) \
+            or timeout <= 0:
+        raise InputError(f"connect timeout = {timeout!r:.40}: give seconds > 0", key="timeout")
+
+
+@contextlib.contextmanager
+def _children_ignore_sigint():
+    """Processes started inside ignore SIGINT (inherited through exec; Python then installs no KeyboardInterrupt
+    handler): the terminal's Ctrl-C reaches the command, which stops the cluster, not every worker at once."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
+def connect(workers: int | None = None, scheduler: str | None = None, scheduler_file: str | None = None,
+            timeout: float = CONNECT_TIMEOUT):
     """``(client, cluster)``: to the cluster at ``scheduler`` / in ``scheduler_file`` / in
-    ``DASK_SCHEDULER_ADDRESS`` (cluster None), or to a new ``LocalCluster`` of ``workers`` processes (default:
-    the cores) with one thread each."""
+    ``DASK_SCHEDULER_ADDRESS`` (cluster None), waiting at most ``timeout`` s for it, or to a new ``LocalCluster``
+    of ``workers`` processes (default: the cores) with one thread each, its workers' log quiet but for errors."""
+    check_options(workers, scheduler, scheduler_file, timeout)
     _require_dask()
     from distributed import Client, LocalCluster
 
-    if scheduler and scheduler_file:
-        raise InputError("give --scheduler or --scheduler-file, not both", key="scheduler")
-    address = scheduler or (None if scheduler_file else os.environ.get("DASK_SCHEDULER_ADDRESS"))
-    try:
-        if scheduler_file:
-            return Client(scheduler_file=scheduler_file, timeout="20s"), None
-        if address:
-            return Client(address, timeout="20s"), None
-    except (OSError, TimeoutError) as exc:
-        raise InputError(f"cannot reach the Dask scheduler at {scheduler_file or address}: {one_line(str(exc))}",
-                         key="scheduler") from None
+    address = scheduler or (_scheduler_address(scheduler_file) if scheduler_file
+                            else os.environ.get("DASK_SCHEDULER_ADDRESS"))
+    if address:
+        try:
+            return Client(address, timeout=f"{timeout}s"), None
+        except (OSError, TimeoutError, ValueError, TypeError) as exc:
+            raise InputError(f"cannot reach the Dask scheduler at {address} "
+                             f"{'(' + scheduler_file + ') ' if scheduler_file else ''}within {timeout:g} s: "
+                             f"{one_line(str(exc))}", key="scheduler") from None
     n = workers or os.cpu_count() or 1
-    if n < 1:
-        raise InputError(f"--workers {n}: give at least 1", key="workers")
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0")
+    with _children_ignore_sigint():
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
+                               silence_logs=logging.ERROR)
     return Client(cluster), cluster
 
 
-def run_design(index: int, design_id: str, params: dict, metrics: tuple, files: dict, section) -> dict:
+def close(client, cluster) -> None:
+    """Close the client and the local cluster (if any), quietly: a cluster stopped mid-study (Ctrl-C) logs the
+    tasks it drops, which say nothing the command does not."""
+    quiet = [logging.getLogger(n) for n in ("distributed", "tornado", "asyncio")]
+    levels = [q.level for q in quiet]
+    for q in quiet:
+        q.setLevel(logging.CRITICAL)
+    try:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    finally:
+        for q, level in zip(quiet, levels):
+            q.setLevel(level)
+
+
+def run_design(index: int, design_id: str, params: dict, study: Study, section) -> dict:
     """One design on a worker: its row (parameters, metrics, status, error, seconds, worker)."""
     from .metrics import build_design, evaluate
 
+    metrics = study.metrics
     start = time.perf_counter()
     row = {"design": index, "id": design_id, **params}
     try:
-        built = build_design(files)
+        built = build_design(study.files(params))
     except InputError as exc:
         row.update({m: np.nan for m in metrics}, status=STATUS_INVALID, error=one_line(str(exc)))
     else:
         try:
-            values, warnings = evaluate(metrics, *built, section)
-            row.update(values, status=STATUS_OK, error="; ".join(f"warning: {w}" for w in warnings))
+            values, notes = evaluate(metrics, *built, section)
+            row.update(values, status=STATUS_OK, error="; ".join(notes))
         except (RoadheaderError, ArithmeticError, ValueError, RuntimeError, MemoryError) as exc:
             row.update({m: np.nan for m in metrics}, status=STATUS_FAILED,
                        error=one_line(f"{type(exc).__name__}: {exc}"))
@@ -101,32 +181,46 @@ def _atomic_parquet(frame, path: Path) -> None:
 
 
 class Store:
-    """A study's output directory (module docstring)."""
+    """A study's output directory (module docstring).  Made, it has checked ``directory`` and written nothing;
+    :meth:`open` (once the cluster is up) empties another study's results (``force``) and writes the marker."""
 
     def __init__(self, directory: Path, study: Study, force: bool = False):
-        self.directory, self.study = Path(directory), study
+        self.directory, self.study, self.force = Path(directory), study, force
         self.designs = self.directory / DESIGNS
-        marker = self.directory / STUDY_FILE
-        if marker.is_file():
+        self.marker = self.directory / STUDY_FILE
+        self.replace = False
+        if self.directory.exists() and not self.directory.is_dir():
+            raise InputError(f"{self.directory}: is a file; the output is a directory (give another --out)",
+                             key="out")
+        if self.marker.is_file():
             try:
-                held = json.loads(marker.read_text(encoding="utf-8"))
+                held = json.loads(self.marker.read_text(encoding="utf-8"))
             except (OSError, ValueError):
                 held = {}
+            held = held if isinstance(held, dict) else {}
             if held.get("identity") != study.identity:
                 if not force:
                     raise InputError(f"{self.directory} holds another study ({held.get('name', 'unknown')!r}, "
                                      f"{held.get('source', '?')}); give another --out, or --force to replace it",
                                      key="out")
-                self._clear()
-        elif self.directory.exists() and any(self.directory.iterdir()):
+                self.replace = True
+        elif self.directory.is_dir() and any(self.directory.iterdir()):
             if not force:
                 raise InputError(f"{self.directory} is not empty and holds no study; give another --out, or "
                                  "--force to write into it", key="out")
-        self.designs.mkdir(parents=True, exist_ok=True)
-        for stale in self.designs.glob(".*.partial"):
-            stale.unlink(missing_ok=True)
-        marker.write_text(json.dumps({"name": study.name, "source": study.source, "identity": study.identity},
-                                     indent=1) + "\n", encoding="utf-8")
+
+    def open(self) -> None:
+        """Make the directory ready to write into (class docstring)."""
+        try:
+            if self.replace:
+                self._clear()
+            self.designs.mkdir(parents=True, exist_ok=True)
+            for stale in self.designs.glob(".*.partial"):
+                stale.unlink(missing_ok=True)
+            self.marker.write_text(json.dumps({"name": self.study.name, "source": self.study.source,
+                                               "identity": self.study.identity}, indent=1) + "\n", encoding="utf-8")
+        except OSError as exc:
+            raise InputError(f"{self.directory}: cannot write the study's output: {exc}", key="out") from None
 
     def _clear(self) -> None:
         for p in self.designs.glob("*.parquet") if self.designs.is_dir() else ():
@@ -135,12 +229,17 @@ class Store:
 
     def done(self) -> set[str]:
         """The ids of the designs already written."""
-        return {p.stem for p in self.designs.glob("*.parquet")}
-
-    def write(self, row: dict) -> None:
         import pandas as pd
 
-        _atomic_parquet(pd.DataFrame([row]), self.designs / f"{row['id']}.parquet")
+        if not self.designs.is_dir():
+            return set()
+        return {i for p in self.designs.glob("*.parquet") for i in pd.read_parquet(p, columns=["id"])["id"]}
+
+    def write(self, rows: list[dict]) -> None:
+        """Designs finished together, as one file."""
+        import pandas as pd
+
+        _atomic_parquet(pd.DataFrame(rows), self.designs / f"{rows[0]['id']}.parquet")
 
     def table(self):
         """Every design written, in study order, as a DataFrame; and written to ``sweep.parquet``."""
@@ -154,36 +253,54 @@ class Store:
         return frame
 
 
+def _todo(study: Study, done: set[str]) -> Iterator[tuple[int, str, dict]]:
+    for i, params in enumerate(study.iter_designs()):
+        design_id = study.design_id(params)
+        if design_id not in done:
+            yield i, design_id, params
+
+
 def run_study(study: Study, client, store: Store | None = None, section=None,
-              progress: Callable[[dict], None] | None = None):
-    """Every design of ``study`` not yet in ``store``, on ``client``; returns the table (a DataFrame, study
-    order).  ``progress(row)`` is told of every design done."""
+              progress: Callable[[dict], None] | None = None, task: Callable[..., dict] = run_design):
+    """Every design of ``study`` not yet in ``store`` (opened), on ``client``; returns the table (a DataFrame,
+    study order).  ``progress(row)`` is told of every design done.  ``task(index, id, params, study, section)``
+    makes a design's row on a worker: :func:`run_design` (a stand-in measures the engine alone:
+    ``benchmarks/bench_sweep.py``)."""
     import pandas as pd
     from distributed import as_completed
 
-    designs = study.designs()
-    ids = [study.design_id(p) for p in designs]
-    if len(set(ids)) != len(ids):
-        raise InputError("two designs of the study have the same parameters (a list repeats a value, or a "
-                         "sample draws a list value twice): each design once", key="vary")
-    done = store.done() if store is not None else set()
-    todo = [(i, d_id, p) for i, (d_id, p) in enumerate(zip(ids, designs)) if d_id not in done]
-    section_future = client.scatter(section, broadcast=True) if section is not None else None
-    futures = [client.submit(run_design, i, d_id, p, study.metrics, study.files(p), section_future, key=f"design-{d_id}",
-                             pure=False, retries=2)
-               for i, d_id, p in todo]
+    todo = _todo(study, store.done() if store is not None else set())
+    threads = sum(client.nthreads().values())
+    window = max(MIN_WINDOW, 4 * threads)
+    study_future = client.scatter(study, broadcast=True, hash=False)
+    section_future = client.scatter(section, broadcast=True, hash=False) if section is not None else None
+
+    def submit(n: int) -> list:
+        batch = list(itertools.islice(todo, n))
+        if not batch:
+            return []
+        index, ids, params = zip(*batch)
+        return client.map(task, index, ids, params, [study_future] * len(batch), [section_future] * len(batch),
+                          key=[f"design-{d}" for d in ids], pure=False, retries=2)
+
+    queue = as_completed(submit(window), with_results=True)
     rows = []
     try:
-        for future in as_completed(futures):
-            row = future.result()
+        for finished in queue.batches():
+            got = [row for _, row in finished]
             if store is not None:
-                store.write(row)
-            rows.append(row)
+                store.write(got)
+            else:
+                rows += got
             if progress is not None:
-                progress(row)
+                for row in got:
+                    progress(row)
+            queue.update(submit(len(finished)))
     finally:
-        for f in futures:
-            f.cancel()
+        with queue.lock:
+            left = list(queue.futures)
+        if left:
+            client.cancel(left)
     if store is not None:
         return store.table()
     frame = pd.DataFrame(rows) if rows else pd.DataFrame(columns=["design", "id"])

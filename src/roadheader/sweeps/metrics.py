@@ -27,6 +27,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import RoadheaderError, one_line
+
 
 @dataclass(frozen=True)
 class Metric:
@@ -66,9 +68,15 @@ def build_design(files: dict):
     return machine, scenario, rock
 
 
+def _peak(chunk_peaks: list[float], reasons: list[str]) -> float:
+    return max(chunk_peaks) if chunk_peaks and not reasons else np.nan
+
+
 def evaluate(metrics, machine, scenario, rock, section=None) -> tuple[dict[str, float], tuple[str, ...]]:
-    """The ``metrics`` of one built design (module table) and the run's warnings (e.g. that nothing was cut):
-    the scenario's, or in a ``section`` the plan's.  An error here makes the design *failed*."""
+    """The ``metrics`` of one built design (module table) and its notes: the run's warnings (``warning: ...``,
+    e.g. that nothing was cut; the scenario's, or in a ``section`` the plan's) and every metric that cannot be
+    computed (``missing peak_p_Y: ...``), which is NaN, never a number that looks like one (a pressure without a
+    cylinder bore is not 0).  An error here makes the design *failed*."""
     from ..cutting.loads import LoadsRun
     from ..dynamics.inverse import from_kinematics
 
@@ -78,28 +86,50 @@ def evaluate(metrics, machine, scenario, rock, section=None) -> tuple[dict[str, 
 
         plan = plan_section(machine, section)
         scenario = plan.scenario
-    motion = scenario
-    out: dict[str, float] = {}
-    run = LoadsRun(machine, motion, rock)
-    peaks = {k: 0.0 for k in _PEAKS.values()}
+    run = LoadsRun(machine, scenario, rock)
+    wanted = [m for m in metrics if m in _PEAKS]
+    peaks: dict[str, list[float]] = {m: [] for m in wanted}
+    why: dict[str, list[str]] = {m: [] for m in wanted}
     for chunk in run:
-        if needs_dynamics(metrics):
-            d = from_kinematics(machine, chunk.result, wrench=chunk.wrench)
-            for name in peaks:
-                v = np.abs(d[name])
-                peaks[name] = max(peaks[name], float(np.nanmax(v)) if np.isfinite(v).any() else np.nan)
+        if not wanted:
+            continue
+        d = from_kinematics(machine, chunk.result, wrench=chunk.wrench)
+        for m in wanted:
+            if why[m]:
+                continue
+            try:
+                v = d[_PEAKS[m]]
+            except (KeyError, RoadheaderError) as exc:        # an output the dynamics cannot give this machine
+                why[m].append(one_line(str(exc)))
+                continue
+            v = None if v is None else np.abs(np.asarray(v, dtype=float))
+            if v is None or not np.isfinite(v).all():
+                bad = "no values" if v is None else f"{int((~np.isfinite(v)).sum())} of {v.size} values NaN or inf"
+                hint = " (the machine has no cylinder_bore, or no cylinder_rod for a pulling cylinder)" \
+                    if m == "peak_p_Y" else ""
+                why[m].append(f"{_PEAKS[m]}: {bad}{hint}")
+            elif v.size:
+                peaks[m].append(float(v.max()))
     s = run.summary
+    out: dict[str, float] = {}
+    notes = [f"warning: {w}" for w in s.warnings]
     for m in metrics:
         if m in _SUMMARY:
             out[m] = float(getattr(s, m))
         elif m == "peak_pick_force":
-            out[m] = float(s.pick_F_peak.max())
+            out[m] = float(s.pick_F_peak.max()) if s.pick_F_peak.size else np.nan
         elif m in _PEAKS:
-            out[m] = peaks[_PEAKS[m]]
+            out[m] = _peak(peaks[m], why[m])
+            if not peaks[m] and not why[m]:
+                why[m].append("no states")
         elif m == "coverage":
             from ..planning.plan import plan_areas
 
             out[m] = float(plan_areas(machine, plan).summary()["cut_of_achievable"])
         elif m == "cutting_time":
-            out[m] = plan.duration if plan is not None else s.cutting_time
-    return out, s.warnings
+            out[m] = float(plan.duration if plan is not None else s.cutting_time)
+        if not np.isfinite(out[m]):
+            out[m] = np.nan
+            reason = "; ".join(why.get(m, ())) or "not finite for this design"
+            notes.append(f"missing {m}: {reason}")
+    return out, tuple(notes)

@@ -14,10 +14,14 @@ design of the same study has the same id on any machine, which is what lets a st
 from __future__ import annotations
 
 import copy
+import datetime
+import functools
 import hashlib
 import itertools
 import json
+import math
 import re
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -31,15 +35,41 @@ from .metrics import METRICS, needs_dynamics
 KINDS = ("machine", "scenario", "section", "rock")
 #: A key segment with a list index: ``name[3]``.
 _INDEXED = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)$")
+#: The most designs a study may have (each is a row of its table and a task).
 MAX_DESIGNS = 1_000_000
+SAMPLE_METHODS = ("latin-hypercube", "random")
+
+
+def _plain(x: Any) -> Any:
+    """A parsed TOML value as JSON can write it: NaN, infinities and dates (which TOML has and JSON has not) as
+    tagged strings, so that every file that parses has an id, whether or not it then validates."""
+    if isinstance(x, float) and not math.isfinite(x):
+        return {"float": repr(x)}
+    if isinstance(x, (datetime.date, datetime.time)):
+        return {"datetime": x.isoformat()}
+    if isinstance(x, dict):
+        return {str(k): _plain(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_plain(v) for v in x]
+    return x
 
 
 def _canonical(x: Any) -> str:
-    return json.dumps(x, sort_keys=True, separators=(",", ":"), allow_nan=False, default=float)
+    return json.dumps(_plain(x), sort_keys=True, separators=(",", ":"), allow_nan=False)
 
 
 def _digest(x: Any, n: int = 16) -> str:
     return hashlib.sha256(_canonical(x).encode()).hexdigest()[:n]
+
+
+def _finite(x: Any) -> bool:
+    """A finite int or float (not a bool; an int too large for a float is not finite here)."""
+    if isinstance(x, bool) or not isinstance(x, (int, float)):
+        return False
+    try:
+        return math.isfinite(x)
+    except OverflowError:
+        return False
 
 
 @dataclass(frozen=True)
@@ -67,25 +97,40 @@ def _flatten(vary: dict, prefix: str = "") -> dict[str, Any]:
 
 
 def _values(key: str, v: Any) -> tuple | Range:
+    where = f"vary.{key}"
     if isinstance(v, Range):
         return v
     if isinstance(v, (list, tuple)):
         if not v:
-            raise InputError(f"vary.{key}: an empty list; give the values to try", key=f"vary.{key}")
-        if not all(isinstance(x, (bool, int, float, str)) for x in v):
-            raise InputError(f"vary.{key}: values must be numbers, booleans or strings", key=f"vary.{key}")
+            raise InputError(f"{where}: an empty list; give the values to try", key=where)
+        if len(v) > MAX_DESIGNS:
+            raise InputError(f"{where}: {len(v)} values; at most {MAX_DESIGNS}", key=where)
+        for x in v:
+            if isinstance(x, (bool, str)) or _finite(x):
+                continue
+            what = (f"{type(x).__name__} {x}" if isinstance(x, (datetime.date, datetime.time)) else
+                    f"{x!r:.40}" if isinstance(x, (int, float)) else f"a {type(x).__name__}")
+            raise InputError(f"{where}: {what} is not a value to try; values are finite numbers, booleans or "
+                             "strings", key=where)
+        if len({_canonical(x) for x in v}) != len(v):
+            raise InputError(f"{where}: a value is listed twice; each design once", key=where)
         return tuple(v)
     if isinstance(v, dict):
         if set(v) != {"from", "to", "num"}:
-            raise InputError(f"vary.{key}: a range is {{from, to, num}}; got {sorted(v)}", key=f"vary.{key}")
+            raise InputError(f"{where}: a range is {{from, to, num}}; got {sorted(map(str, v))}", key=where)
         a, b, n = v["from"], v["to"], v["num"]
-        ok = all(isinstance(x, (int, float)) and not isinstance(x, bool) and np.isfinite(x) for x in (a, b))
-        if not ok or not isinstance(n, int) or isinstance(n, bool) or n < 1:
-            raise InputError(f"vary.{key}: from and to must be finite numbers and num an integer >= 1",
-                             key=f"vary.{key}")
-        return Range(float(a), float(b), n)
-    raise InputError(f"vary.{key}: give a list of values or {{from, to, num}}, not {type(v).__name__}",
-                     key=f"vary.{key}")
+        if not (_finite(a) and _finite(b)) or not isinstance(n, int) or isinstance(n, bool) or n < 1:
+            raise InputError(f"{where}: from and to must be finite numbers and num an integer >= 1", key=where)
+        if n > MAX_DESIGNS:
+            raise InputError(f"{where}: num = {n}; at most {MAX_DESIGNS} values", key=where)
+        r = Range(float(a), float(b), n)
+        if n > 1 and len(set(r.values())) != n:
+            raise InputError(f"{where}: from = {r.start:g} and to = {r.stop:g} give {n} values that are not all "
+                             "different; each design once", key=where)
+        return r
+    what = (f"{type(v).__name__} {v}" if isinstance(v, (datetime.date, datetime.time)) else
+            f"{v!r:.40}" if isinstance(v, (bool, int, float, str)) else f"a {type(v).__name__}")
+    raise InputError(f"{where}: give a list of values or {{from, to, num}}, not {what}", key=where)
 
 
 def _segments(key: str) -> list[str | int]:
@@ -169,8 +214,20 @@ class Study:
                 and "bodies" not in self.bases["machine"][0]:
             raise InputError(f"metrics {', '.join(m for m in self.metrics if METRICS[m].dynamics)} need the base "
                              f"machine's mass properties ([bodies.*] in {self.bases['machine'][1]})", key="metrics")
+        if self.sample is not None:
+            method, n, seed = self.sample
+            if method not in SAMPLE_METHODS or not isinstance(n, int) or isinstance(n, bool) or n < 1 \
+                    or not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
+                raise InputError(f"sample: method one of {', '.join(SAMPLE_METHODS)}, n an integer >= 1 and seed "
+                                 f"an integer >= 0; got {method!r:.40}, {n!r:.40}, {seed!r:.40}", key="sample")
+        # counted from the lengths, before any design is made: a range of 10^9 values allocates nothing
         if self.n_designs > MAX_DESIGNS:
             raise InputError(f"{self.n_designs} designs; at most {MAX_DESIGNS} (use [sample] n = ...)", key="vary")
+        if self.sample is not None and all(isinstance(v, tuple) for v in self.vary.values()):
+            seen = {_canonical(p) for p in self.iter_designs()}     # a draw of list values may repeat a design
+            if len(seen) != self.n_designs:
+                raise InputError(f"the sample draws {self.n_designs - len(seen)} design(s) twice (every parameter "
+                                 "is a list): draw fewer, or give a range", key="sample")
         for key, v in self.vary.items():
             self._check_key(key, v.start if isinstance(v, Range) else v[0])
 
@@ -199,7 +256,7 @@ class Study:
     def n_designs(self) -> int:
         if self.sample is not None:
             return self.sample[1]
-        return int(np.prod([len(v.values()) if isinstance(v, Range) else len(v) for v in self.vary.values()]))
+        return math.prod(v.num if isinstance(v, Range) else len(v) for v in self.vary.values())
 
     @property
     def identity(self) -> str:
@@ -208,18 +265,19 @@ class Study:
                         "vary": {k: (v.__dict__ if isinstance(v, Range) else list(v)) for k, v in self.vary.items()},
                         "sample": self.sample}, 32)
 
-    def designs(self) -> list[dict[str, Any]]:
-        """Every design's parameters, dotted key -> value, in study order."""
+    def iter_designs(self) -> Iterator[dict[str, Any]]:
+        """Every design's parameters, dotted key -> value, in study order, made as they are asked for."""
         if self.sample is None:
             grids = [v.values() if isinstance(v, Range) else v for v in self.vary.values()]
-            return [dict(zip(self.keys, combo)) for combo in itertools.product(*grids)]
+            for combo in itertools.product(*grids):
+                yield dict(zip(self.keys, combo))
+            return
         from scipy.stats import qmc
 
         method, n, seed = self.sample
         d = len(self.vary)
         u = (qmc.LatinHypercube(d=d, seed=seed).random(n) if method == "latin-hypercube"
              else np.random.default_rng(seed).random((n, d)))
-        out = []
         for row in u:
             design = {}
             for x, (key, v) in zip(row, self.vary.items()):
@@ -227,12 +285,32 @@ class Study:
                     design[key] = float(v.start + x * (v.stop - v.start))
                 else:
                     design[key] = v[min(int(x * len(v)), len(v) - 1)]
-            out.append(design)
-        return out
+            yield design
+
+    def designs(self) -> list[dict[str, Any]]:
+        """Every design's parameters, dotted key -> value, in study order."""
+        return list(self.iter_designs())
+
+    def __getstate__(self):
+        state = dict(self.__dict__)
+        state.pop("_id_prefix", None)          # a hash state does not pickle; a worker makes its own
+        return state
+
+    @functools.cached_property
+    def _id_prefix(self):
+        """The hash state after the base files: a design's id then hashes only its parameters.  The bytes hashed
+        are those of ``_canonical({"bases": ..., "params": params})`` (its keys sorted), so ids stay what they
+        were when each design hashed its bases again."""
+        h = hashlib.sha256()
+        h.update(('{"bases":' + _canonical({k: v[0] for k, v in self.bases.items()}) + ',"params":').encode())
+        return h
 
     def design_id(self, params: dict[str, Any]) -> str:
-        """The design's id: a hash of its parameters and of the study's base files."""
-        return _digest({"bases": {k: v[0] for k, v in self.bases.items()}, "params": params})
+        """The design's id: a hash of its parameters and of the study's base files (16 hex digits)."""
+        h = self._id_prefix.copy()
+        # parameters are finite numbers, booleans and strings (validated): plain JSON, as _canonical writes them
+        h.update((json.dumps(params, sort_keys=True, separators=(",", ":"), allow_nan=False) + "}").encode())
+        return h.hexdigest()[:16]
 
     def files(self, params: dict[str, Any]) -> dict[str, tuple[dict, str, str | None]]:
         """The base files' data with the design's parameters set: per kind ``(data, source, directory)``; the
