@@ -1,4 +1,5 @@
-"""Scaling of a design study on Dask: 1 against 2 local workers, and what scheduling and I/O cost.
+"""Scaling of a design study on Dask: 1 against 2 local workers, and what scheduling and I/O cost; the engine
+alone at 10^3, 10^4 and 10^5 designs.
 
     python benchmarks/bench_sweep.py [--short]
 
@@ -9,7 +10,12 @@ starts; results go to a
 fresh output directory as they complete, as ``roadheader sweep`` writes them.  Overhead is the workers' time not
 spent computing designs: ``1 - (sum of design seconds) / (wall x workers)``.
 
-``--short`` (CI) runs 4 designs of a 6 s cycle instead.
+**Engine.**  The same study with the rock's ucs x bts varied (10 x 100, 100 x 100, 316 x 317 designs) and a
+stand-in metric that costs nothing (each task makes its design's files and returns their rock strength), on 2
+workers, written to a fresh directory as ``roadheader sweep`` writes: designs/s, the first design's latency, and
+the engine's cost per design (wall x workers / designs: scheduling, transfer, the client's ids and writes).
+
+``--short`` (CI) runs 4 designs of a 6 s cycle instead, and the engine at 10^3 designs only.
 """
 
 from __future__ import annotations
@@ -50,6 +56,39 @@ def timed(study, workers: int) -> tuple[float, float]:
     return wall, float(table["seconds"].sum())
 
 
+def cheap(index: int, design_id: str, params: dict, study, section) -> dict:
+    """A design's row without its metrics' cost: its files made, the varied rock strength as the metric."""
+    start = time.perf_counter()
+    files = study.files(params)
+    return {"design": index, "id": design_id, **params, "ucs": float(files["rock"][0]["ucs"]), "status": "ok",
+            "error": "", "seconds": time.perf_counter() - start, "worker": "bench"}
+
+
+def engine(study, n: int, workers: int = 2) -> None:
+    """The engine alone on ``n`` (10^3, 10^4 or 10^5) designs of ``study`` (module docstring)."""
+    from distributed import Client, LocalCluster
+    from roadheader.sweeps.engine import Store, run_study
+
+    ucs, bts = {1000: (10, 100), 10_000: (100, 100), 100_000: (316, 317)}[n]
+    s = dataclasses.replace(study, vary={"rock.ucs": {"from": 40.0, "to": 80.0, "num": ucs},
+                                         "rock.bts": {"from": 1.0, "to": 4.0, "num": bts}})
+    first = []
+    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None) as c, \
+            Client(c) as client, tempfile.TemporaryDirectory() as out:
+        client.run(lambda: None)
+        start = time.perf_counter()
+        store = Store(Path(out) / "s", s)
+        store.open()
+        table = run_study(s, client, store, progress=lambda row: first or first.append(time.perf_counter()),
+                          task=cheap)
+        wall = time.perf_counter() - start
+    assert len(table) == s.n_designs and (table["status"] == "ok").all()
+    work = float(table["seconds"].sum())
+    print(f"  {s.n_designs:6d} designs: {wall:7.2f} s wall, {s.n_designs / wall:6.0f} designs/s, first after "
+          f"{first[0] - start:5.2f} s; engine {1e3 * (wall * workers - work) / s.n_designs:.2f} ms of worker "
+          f"time per design ({1e3 * work / s.n_designs:.3f} ms making its files)")
+
+
 def sixteen(study, short: bool):
     """The study's lead x tilt grid at its middle tip angle (80 deg): 16 designs (4 when ``short``)."""
     lead, tilt, tip = (study.vary[k] for k in study.keys)
@@ -76,6 +115,9 @@ def main() -> None:
         print(f"  1 worker : {one:7.2f} s wall, overhead {100 * (1 - work1 / one):5.1f} %")
         print(f"  2 workers: {two:7.2f} s wall, overhead {100 * (1 - work2 / (2 * two)):5.1f} %; speed-up "
               f"{one / two:.2f}x")
+    print("the engine alone (a stand-in metric, rock ucs x bts), 2 workers:")
+    for n in (1000,) if args.short else (1000, 10_000, 100_000):
+        engine(study, n)
 
 
 if __name__ == "__main__":

@@ -54,6 +54,17 @@ def cluster():
         yield cl
 
 
+def written(designs) -> int:
+    """How many designs a study's ``designs/`` holds (those finished together share a file)."""
+    n = 0
+    for p in designs.glob("*.parquet") if designs.is_dir() else ():
+        try:
+            n += len(pd.read_parquet(p, columns=["id"]))
+        except (OSError, ValueError):         # renamed or replaced while read
+            pass
+    return n
+
+
 def stable(table):
     return table[STABLE].reset_index(drop=True)
 
@@ -209,7 +220,7 @@ def test_an_interrupted_study_resumes_to_the_same_table(tmp_path, sig):
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
     designs = out / "designs"
     deadline = time.time() + 120
-    while time.time() < deadline and not (designs.is_dir() and len(list(designs.glob("*.parquet"))) >= 2):
+    while time.time() < deadline and written(designs) < 2:
         time.sleep(0.05)
     assert proc.poll() is None, "the study finished before it could be interrupted"
     if sig == signal.SIGKILL:
@@ -218,7 +229,7 @@ def test_an_interrupted_study_resumes_to_the_same_table(tmp_path, sig):
         proc.send_signal(sig)
     proc.communicate(timeout=120)
     assert proc.returncode == (130 if sig == signal.SIGINT else -9)
-    partial = len(list(designs.glob("*.parquet")))
+    partial = written(designs)
     assert 2 <= partial < 8
     again = subprocess.run(argv, capture_output=True, text=True, timeout=300)
     assert again.returncode == 0, again.stderr
@@ -426,3 +437,79 @@ def test_any_base_file_value_gives_ids_or_the_studys_error(key, value, varied):
         return
     ids = [study.design_id(p) for p in study.designs()]
     assert len(set(ids)) == len(ids) == study.n_designs and len(study.identity) == 32
+
+
+def test_a_study_of_100000_designs_starts_within_seconds(cluster, tmp_path):
+    """316 x 317 rock strengths: the first designs are written within seconds, and the scheduler holds a window of
+    tasks, not the study (the engine submits as designs finish)."""
+    path = study_file(tmp_path, duration=0.5, lead="[1800.0]",
+                      ucs="{from = 40.0, to = 80.0, num = 316}\nrock.bts = {from = 1.0, to = 4.0, num = 317}")
+
+    class Enough(Exception):
+        pass
+
+    seen, held = [], []
+
+    def stop(row):
+        seen.append(time.perf_counter() - row["seconds"])        # when its computing began, at the latest
+        held.append(cluster.run_on_scheduler(lambda dask_scheduler: len(dask_scheduler.tasks)))
+        if len(seen) >= 6:
+            raise Enough
+
+    start = time.perf_counter()
+    study = rh.load_study(path)
+    assert study.n_designs == 100_172
+    with pytest.raises(Enough):
+        rh.sweep(study, cluster, out=tmp_path / "out", progress=stop)
+    # the engine's part: from the call to the first design's start (its computing, in a cold worker the
+    # kernels' loading, is the design's own)
+    print(f"first design started {seen[0] - start:.2f} s after the call; tasks on the scheduler {max(held)}")
+    assert seen[0] - start < 10
+    assert max(held) <= 64 + 4
+    assert written(tmp_path / "out" / "designs") >= 6
+
+
+def test_a_metric_that_cannot_be_computed_is_missing_not_zero(cluster, tmp_path, capsys):
+    """A machine with mass properties but no cylinder bore: peak_p_Y is NaN with its reason, never 0; the
+    forces are still there."""
+    text = (resources.files("roadheader.io") / "presets" / "transverse-72.machine.toml").read_text()
+    assert "cylinder_bore = 200.0\n" in text
+    (tmp_path / "nobore.machine.toml").write_text(text.replace("cylinder_bore = 200.0\n", "")
+                                                  .replace("cylinder_rod = 140.0\n", ""))
+    path = study_file(tmp_path, duration=1.0, lead="[1800.0]", ucs="[60.0]")
+    path.write_text(path.read_text().replace('machine = "transverse-72"', 'machine = "nobore.machine.toml"')
+                    .replace('"peak_F_Y"]', '"peak_F_Y", "peak_p_Y"]'))
+    table = rh.sweep(path, cluster)
+    row = table.iloc[0]
+    assert row["status"] == "ok" and row["peak_F_Y"] > 1e4
+    assert np.isnan(row["peak_p_Y"]) and "missing peak_p_Y" in row["error"] and "cylinder_bore" in row["error"]
+    from roadheader.runs.sweep import SweepReport, sweep_lines
+
+    lines = sweep_lines(SweepReport(rh.load_study(path), table, 1, 0, 1.0, "here", None, []))
+    assert "1 ok (1 with a metric missing: peak_p_Y)" in lines[1]
+    # the printed table names its columns whole
+    assert "peak_pick_force" in "\n".join(lines) and "specific_energy" in "\n".join(lines)
+
+
+def test_ctrl_c_stops_a_local_sweep_quietly(tmp_path):
+    """SIGINT to the whole process group, as a terminal's Ctrl-C sends it: the workers ignore it (the command
+    stops them), and all that is printed after the progress is ``error: interrupted``, exit 130."""
+    path = study_file(tmp_path, duration=8.0, lead="[1200.0, 1800.0, 2400.0, 3600.0]", ucs="[40.0, 60.0]")
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "roadheader", "sweep", str(path), "--out", str(out),
+                             "--workers", "2", "--no-figures"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, start_new_session=True)
+    try:
+        deadline = time.time() + 180
+        while time.time() < deadline and written(out / "designs") < 1:
+            time.sleep(0.05)
+        assert proc.poll() is None, "the study finished before it could be interrupted"
+        os.killpg(proc.pid, signal.SIGINT)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 130, err
+    lines = [line for line in err.splitlines() if line.strip() and not line.startswith("small:")]
+    assert lines == ["error: interrupted"], err
+    assert written(out / "designs") < 8

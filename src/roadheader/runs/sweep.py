@@ -69,7 +69,8 @@ def _figures(study: Study, table, directory: Path) -> list[str]:
     tmp.mkdir(exist_ok=True)
     try:
         directions = {m: METRICS[m].lower_is_better for m in study.metrics}
-        paths = save_sweep_figures(table, study.keys, study.metrics, study.pareto, directions, tmp)
+        paths = save_sweep_figures(table, study.keys, study.metrics, study.pareto, directions, tmp,
+                                   units={m: METRICS[m].unit for m in study.metrics})
         for p in paths:
             os.replace(p, directory / p.name)
         return [p.name for p in paths]
@@ -93,18 +94,45 @@ def sweep_lines(report: SweepReport) -> list[str]:
     seconds = float(t["seconds"].sum()) if len(t) else 0.0
     lines = [f"study {s.name} ({s.source}): {s.n_designs} designs ({report.resumed} already done, {report.ran} run "
              f"now) on {report.engine}",
-             f"  {counts.get(STATUS_OK, 0)} ok, {counts.get('invalid', 0)} invalid, {counts.get('failed', 0)} failed; "
-             f"wall {report.wall:.1f} s, design compute {seconds:.1f} s in all"]
+             f"  {counts.get(STATUS_OK, 0)} ok{_missing(t)}, {counts.get('invalid', 0)} invalid, "
+             f"{counts.get('failed', 0)} failed; wall {report.wall:.1f} s, design compute {seconds:.1f} s in all"]
     best, rank = best_rows(s, t)
     if len(best):
         show = list(s.keys) + [rank] + [m for m in s.metrics if m != rank][:3]
         lines.append(f"  best {min(s.best, len(best))} by {rank} ({'lower' if METRICS[rank].lower_is_better else 'higher'}"
                      " is better):")
-        lines.append("    " + "  ".join(["id".ljust(16)] + [k.split(".")[-1][:14].rjust(14) for k in show]))
-        for _, row in best.head(s.best).iterrows():
-            cells = [f"{row[k]:.6g}" if isinstance(row[k], (float, np.floating)) else str(row[k]) for k in show]
-            lines.append("    " + "  ".join([str(row["id"]).ljust(16)] + [c.rjust(14) for c in cells]))
+        lines += ["    " + line for line in _table(best.head(s.best), ["id"] + show, _headers(s.keys, show))]
     return lines
+
+
+def _missing(table) -> str:
+    """`` (3 with a metric missing: peak_p_Y)``: the designs that ran but could not give every metric."""
+    if not len(table):
+        return ""
+    ok = table[table["status"] == STATUS_OK]
+    notes = ok["error"].fillna("").astype(str)
+    names = sorted({part.split(":", 1)[0][len("missing "):] for n in notes for part in n.split("; ")
+                    if part.startswith("missing ")})
+    count = int(notes.str.contains("missing ", regex=False).sum())
+    return f" ({count} with a metric missing: {', '.join(names)})" if count else ""
+
+
+def _headers(keys, show) -> list[str]:
+    """Column names: a parameter by its last key (``lead``), or whole where two would read the same."""
+    last = [k.split(".")[-1] for k in keys]
+    names = {k: (n if last.count(n) == 1 else k) for k, n in zip(keys, last)}
+    return ["id"] + [names.get(k, k) for k in show]
+
+
+def _table(rows, columns, headers) -> list[str]:
+    """Right-aligned columns as wide as their longest cell or name (no name cut)."""
+    cells = [[f"{v:.6g}" if isinstance(v, (float, np.floating)) else str(v) for v in (row[c] for c in columns)]
+             for _, row in rows.iterrows()]
+    widths = [max([len(h)] + [len(r[j]) for r in cells]) for j, h in enumerate(headers)]
+    out = ["  ".join(h.ljust(w) if j == 0 else h.rjust(w) for j, (h, w) in enumerate(zip(headers, widths)))]
+    out += ["  ".join(c.ljust(w) if j == 0 else c.rjust(w) for j, (c, w) in enumerate(zip(r, widths)))
+            for r in cells]
+    return out
 
 
 def failure_warning(table) -> str | None:

@@ -22,52 +22,82 @@ def pareto_mask(a: np.ndarray, b: np.ndarray, lower_a: bool = True, lower_b: boo
     return keep
 
 
-def figure_sweep(table, keys, metrics, title: str = "") -> Figure:
-    """One panel per (metric, parameter): the designs that ran, as points."""
+#: Units shown scaled: the unit, then the larger ones it is written in when the values reach them.
+_SCALED = {"N": ((1e6, "MN"), (1e3, "kN")), "N m": ((1e6, "MN m"), (1e3, "kN m")), "kW": ((1e3, "MW"),)}
+
+
+def scaled(values: np.ndarray, unit: str | None) -> tuple[float, str]:
+    """``(factor, label unit)`` to show ``values`` of ``unit`` in: N as kN or MN (and N m, kW likewise) when
+    their largest magnitude reaches it, so that an axis needs no offset or x1e6; ``-`` (a ratio) shows none."""
+    if not unit or unit == "-":
+        return 1.0, ""
+    finite = np.abs(values[np.isfinite(values)])
+    top = float(finite.max()) if finite.size else 0.0
+    for factor, name in _SCALED.get(unit, ()):
+        if top >= factor:
+            return factor, name
+    return 1.0, unit
+
+
+def label(name: str, unit: str) -> str:
+    return f"{name} ({unit})" if unit else name
+
+
+def figure_sweep(table, keys, metrics, title: str = "", units: dict[str, str] | None = None) -> Figure:
+    """One panel per (metric, parameter): the designs that ran, as points; ``units`` (metric -> unit, as
+    :data:`roadheader.sweeps.metrics.METRICS` gives them) label the metric axes, N scaled to kN or MN."""
+    units = units or {}
     ok = table[table["status"] == "ok"]
-    fig = Figure(figsize=(3.2 * len(keys) + 1, 2.4 * len(metrics) + 1))
+    fig = Figure(figsize=(3.2 * len(keys) + 1, 2.4 * len(metrics) + 1), layout="constrained")
     axes = np.atleast_2d(fig.subplots(len(metrics), len(keys), squeeze=False))
     for r, m in enumerate(metrics):
+        y = ok[m].to_numpy(float)
+        factor, unit = scaled(y, units.get(m))
         for c, k in enumerate(keys):
             ax = axes[r, c]
-            ax.scatter(ok[k], ok[m], s=12, alpha=0.7)
+            ax.scatter(ok[k], y / factor, s=12, alpha=0.7)
             ax.grid(True, alpha=0.3)
             if c == 0:
-                ax.set_ylabel(m, fontsize="small")
+                ax.set_ylabel(label(m, unit), fontsize="small")
             if r == len(metrics) - 1:
                 ax.set_xlabel(k, fontsize="small")
     fig.suptitle(title or "metrics against parameters")
-    fig.tight_layout()
     return fig
 
 
-def figure_pareto(table, a: str, b: str, lower_a: bool, lower_b: bool, label=None, title: str = "") -> Figure:
-    """Metric ``b`` against ``a`` for the designs that ran, the Pareto front drawn and labelled by design id."""
+def figure_pareto(table, a: str, b: str, lower_a: bool, lower_b: bool, label_of=None, title: str = "",
+                  units: dict[str, str] | None = None) -> Figure:
+    """Metric ``b`` against ``a`` for the designs that ran, the Pareto front drawn and labelled by design id
+    (or ``label_of(rows)``)."""
+    units = units or {}
     ok = table[table["status"] == "ok"]
+    ok = ok[np.isfinite(ok[a].to_numpy(float)) & np.isfinite(ok[b].to_numpy(float))]
     x, y = ok[a].to_numpy(float), ok[b].to_numpy(float)
+    (fx, ux), (fy, uy) = scaled(x, units.get(a)), scaled(y, units.get(b))
+    x, y = x / fx, y / fy
     front = pareto_mask(x, y, lower_a, lower_b)
-    fig = Figure(figsize=(8, 6))
+    fig = Figure(figsize=(8, 6), layout="constrained")
     ax = fig.subplots()
     ax.scatter(x[~front], y[~front], s=14, color="0.6", label="dominated")
     order = np.argsort(x[front])
     ax.plot(x[front][order], y[front][order], "o-", color="C3", label="Pareto front")
-    for xi, yi, name in zip(x[front], y[front], (ok["id"] if label is None else label(ok))[front]):
+    for xi, yi, name in zip(x[front], y[front], (ok["id"] if label_of is None else label_of(ok))[front]):
         ax.annotate(str(name), (xi, yi), fontsize=6, xytext=(3, 3), textcoords="offset points")
-    ax.set_xlabel(f"{a} ({'lower' if lower_a else 'higher'} is better)")
-    ax.set_ylabel(f"{b} ({'lower' if lower_b else 'higher'} is better)")
+    ax.set_xlabel(f"{label(a, ux)}, {'lower' if lower_a else 'higher'} is better")
+    ax.set_ylabel(f"{label(b, uy)}, {'lower' if lower_b else 'higher'} is better")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize="small")
     ax.set_title(title or f"{b} against {a}")
-    fig.tight_layout()
     return fig
 
 
-def save_sweep_figures(table, keys, metrics, pareto, directions, directory: str | Path, dpi: int = 110) -> list[Path]:
+def save_sweep_figures(table, keys, metrics, pareto, directions, directory: str | Path, dpi: int = 110,
+                       units: dict[str, str] | None = None) -> list[Path]:
     """``sweep.png`` and, with two ``pareto`` metrics, ``pareto.png``; returns the paths written."""
     paths = [Path(directory) / "sweep.png"]
-    figure_sweep(table, keys, metrics).savefig(paths[0], dpi=dpi)
+    figure_sweep(table, keys, metrics, units=units).savefig(paths[0], dpi=dpi)
     if pareto is not None and (table["status"] == "ok").any():
         a, b = pareto
         paths.append(Path(directory) / "pareto.png")
-        figure_pareto(table, a, b, directions[a], directions[b]).savefig(paths[-1], dpi=dpi)
+        figure_pareto(table, a, b, directions[a], directions[b], units=units).savefig(paths[-1], dpi=dpi)
     return paths
