@@ -513,3 +513,32 @@ def test_ctrl_c_stops_a_local_sweep_quietly(tmp_path):
     lines = [line for line in err.splitlines() if line.strip() and not line.startswith("small:")]
     assert lines == ["error: interrupted"], err
     assert written(out / "designs") < 8
+
+
+def test_sweep_figure_axes_have_units_and_the_title_is_clear_of_the_panels():
+    from roadheader.sweeps.metrics import METRICS
+    from roadheader.viz.sweep import figure_pareto, figure_sweep
+
+    n = 6
+    table = pd.DataFrame({"id": [f"{i:016x}" for i in range(n)], "status": "ok",
+                          "machine.cutting_head.lead": np.linspace(1200, 3600, n), "rock.ucs": [40.0, 60.0] * 3,
+                          "peak_F_Y": np.linspace(7.1e5, 7.1e5 + 50, n), "peak_T3": np.linspace(2e4, 3e4, n),
+                          "torque_fluctuation": np.linspace(1.0, 1.2, n), "specific_energy": np.linspace(4, 5, n)})
+    metrics = ["peak_F_Y", "peak_T3", "torque_fluctuation", "specific_energy"]
+    units = {m: METRICS[m].unit for m in metrics}
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    fig = figure_sweep(table, ["machine.cutting_head.lead", "rock.ucs"], metrics, units=units)
+    FigureCanvasAgg(fig).draw()
+    axes = np.array(fig.axes).reshape(len(metrics), 2)
+    assert [a.get_ylabel() for a in axes[:, 0]] == ["peak_F_Y (kN)", "peak_T3 (kN m)", "torque_fluctuation",
+                                                    "specific_energy (MJ/m^3)"]
+    for ax in axes.ravel():
+        assert ax.yaxis.get_offset_text().get_text() == "" and ax.xaxis.get_offset_text().get_text() == ""
+    ticks = [float(t.get_text().replace("\u2212", "-")) for t in axes[0, 0].get_yticklabels() if t.get_text()]
+    assert 709 < min(ticks) and max(ticks) < 712                     # kN as they are, no offset or x1e6
+    renderer = fig.canvas.get_renderer()
+    title = fig._suptitle.get_window_extent(renderer)
+    assert all(title.y0 >= ax.get_tightbbox(renderer).y1 - 0.5 for ax in axes[0])
+    pareto = figure_pareto(table, "peak_F_Y", "torque_fluctuation", True, True, units=units)
+    assert pareto.axes[0].get_xlabel().startswith("peak_F_Y (kN)")

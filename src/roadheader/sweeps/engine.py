@@ -11,15 +11,15 @@ concurrent tasks in one process are safe too) and returns one row.  At most a wi
 thread, at least :data:`MIN_WINDOW`) is submitted at a time, the next as each finishes: a study of 10^5 designs
 starts as quickly as one of ten, and the scheduler holds only the window.
 
-**Output directory.**  Nothing is written until the cluster is up: a study refused or a cluster not reached
-leaves no trace.  ``DIR/study.json`` says which study it holds (its identity hash).  The designs are written as
-they finish, those finished together into one ``DIR/designs/<id of the first>.parquet`` (to a temporary name,
-then renamed: a kill loses at most the designs in flight, never half a file); ``DIR/sweep.parquet`` is all of
-them in study order, rewritten (the same way) at the end.  A run into a DIR of the same study skips the designs
-already there; a DIR of another study is an error unless ``force``, which empties it first.  A design whose
-files do not validate is a row with ``status`` ``invalid``, one that raises while it runs (a stroke out of
-reach, a plan that fails) ``failed``, each with its ``error``: the study goes on.  A metric that cannot be
-computed for a design (a pressure without a cylinder bore) is NaN, its reason in ``error``.
+**Output directory.** Nothing is written until the cluster is up: a study refused or a cluster not reached leaves no
+trace. ``DIR/study.json`` says which study it holds (its identity hash). The designs are written as they finish (within
+:data:`FLUSH_SECONDS`), those finished together into one ``DIR/designs/<id of the first>.parquet`` (to a temporary name, then renamed: a
+kill loses at most the designs in flight and those finished in the last half second, never half a file); ``DIR/sweep.parquet`` is all of them in study order,
+rewritten (the same way) at the end, when the designs' files become one. A run into a DIR of the same study skips
+the designs already there; a DIR of another study is an error unless ``force``, which empties it first. A design
+whose files do not validate is a row with ``status`` ``invalid``, one that raises while it runs (a stroke out of
+reach, a plan that fails) ``failed``, each with its ``error``: the study goes on. A metric that cannot be computed
+for a design (a pressure without a cylinder bore) is NaN, its reason in ``error``.
 """
 
 from __future__ import annotations
@@ -47,6 +47,8 @@ STUDY_FILE, DESIGNS, TABLE = "study.json", "designs", "sweep.parquet"
 CONNECT_TIMEOUT = 20.0
 #: The fewest designs submitted at a time; the window is four per worker thread when there are more.
 MIN_WINDOW = 32
+#: The longest a finished design waits to be written (s): those finished meanwhile share its file.
+FLUSH_SECONDS = 0.5
 
 
 def _require_dask():
@@ -94,7 +96,9 @@ def check_options(workers=None, scheduler: str | None = None, scheduler_file: st
 @contextlib.contextmanager
 def _children_ignore_sigint():
     """Processes started inside ignore SIGINT (inherited through exec; Python then installs no KeyboardInterrupt
-    handler): the terminal's Ctrl-C reaches the command, which stops the cluster, not every worker at once."""
+    handler): the terminal's Ctrl-C reaches the command, which stops the cluster, not every worker at once.
+    The command ignores it too while the cluster starts (a few seconds: a disposition is the process's, and the
+    workers are spawned from Dask's threads), and a worker the nanny restarts later does not ignore it."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
@@ -242,14 +246,22 @@ class Store:
         _atomic_parquet(pd.DataFrame(rows), self.designs / f"{rows[0]['id']}.parquet")
 
     def table(self):
-        """Every design written, in study order, as a DataFrame; and written to ``sweep.parquet``."""
+        """Every design written, in study order, as a DataFrame; and written to ``sweep.parquet``.  The designs'
+        files become one (``designs/all.parquet``), so that the next run reads one file to resume; a kill
+        between its writing and the parts' removal leaves designs twice, each read once."""
         import pandas as pd
 
         parts = sorted(self.designs.glob("*.parquet"))
         frame = (pd.concat([pd.read_parquet(p) for p in parts], ignore_index=True) if parts
                  else pd.DataFrame(columns=["design", "id"]))
-        frame = frame.sort_values("design", kind="stable").reset_index(drop=True)
+        frame = frame.drop_duplicates("id").sort_values("design", kind="stable").reset_index(drop=True)
         _atomic_parquet(frame, self.directory / TABLE)
+        whole = self.designs / "all.parquet"
+        if len(parts) > 1 or (parts and parts[0] != whole):
+            _atomic_parquet(frame, whole)
+            for p in parts:
+                if p != whole:
+                    p.unlink()
         return frame
 
 
@@ -284,23 +296,42 @@ def run_study(study: Study, client, store: Store | None = None, section=None,
                           key=[f"design-{d}" for d in ids], pure=False, retries=2)
 
     queue = as_completed(submit(window), with_results=True)
-    rows = []
+    rows, pending = [], []
+    last = time.monotonic()
+
+    def flush() -> None:
+        nonlocal pending, last
+        if pending:
+            store.write(pending)
+            pending = []
+        last = time.monotonic()
+
     try:
-        for finished in queue.batches():
+        while not queue.is_empty():
+            # polled, not as_completed's blocking wait (which can sleep its 0.1 s after a design is in): a
+            # design finished is written within FLUSH_SECONDS, whenever the next one ends
+            delay = 0.001
+            while not queue.has_ready():
+                if pending and time.monotonic() - last >= FLUSH_SECONDS:
+                    flush()
+                time.sleep(delay)
+                delay = min(2 * delay, 0.05)
+            finished = queue.next_batch(block=False)
             got = [row for _, row in finished]
-            if store is not None:
-                store.write(got)
-            else:
-                rows += got
+            (pending if store is not None else rows).extend(got)
             if progress is not None:
                 for row in got:
                     progress(row)
             queue.update(submit(len(finished)))
+            if store is not None and (time.monotonic() - last >= FLUSH_SECONDS or len(pending) >= window):
+                flush()
     finally:
         with queue.lock:
             left = list(queue.futures)
         if left:
             client.cancel(left)
+        if store is not None:
+            flush()                       # the designs finished before an interrupt are kept
     if store is not None:
         return store.table()
     frame = pd.DataFrame(rows) if rows else pd.DataFrame(columns=["design", "id"])

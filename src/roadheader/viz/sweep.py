@@ -56,6 +56,10 @@ def figure_sweep(table, keys, metrics, title: str = "", units: dict[str, str] | 
         for c, k in enumerate(keys):
             ax = axes[r, c]
             ax.scatter(ok[k], y / factor, s=12, alpha=0.7)
+            # values as they are (no "+6.031" offset, no x1e6): the unit is in the label
+            ax.ticklabel_format(axis="y", useOffset=False, style="plain")
+            if np.issubdtype(ok[k].dtype, np.number) and ok[k].dtype != bool:
+                ax.ticklabel_format(axis="x", useOffset=False, style="plain")
             ax.grid(True, alpha=0.3)
             if c == 0:
                 ax.set_ylabel(label(m, unit), fontsize="small")
@@ -85,6 +89,7 @@ def figure_pareto(table, a: str, b: str, lower_a: bool, lower_b: bool, label_of=
         ax.annotate(str(name), (xi, yi), fontsize=6, xytext=(3, 3), textcoords="offset points")
     ax.set_xlabel(f"{label(a, ux)}, {'lower' if lower_a else 'higher'} is better")
     ax.set_ylabel(f"{label(b, uy)}, {'lower' if lower_b else 'higher'} is better")
+    ax.ticklabel_format(useOffset=False, style="plain")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize="small")
     ax.set_title(title or f"{b} against {a}")
