@@ -105,9 +105,11 @@ def main() -> None:
     study = rh.load_study("lacing-72")
     if args.short:
         data, source, where = study.bases["scenario"]
-        study = dataclasses.replace(study, bases={**study.bases, "scenario": ({**data, "duration": 6.0}, source, where)})
+        short = ({**data, "duration": 6.0}, source, where)
+        study = dataclasses.replace(study, bases={**study.bases, "scenario": short})
     print(f"machine: {machine_info()}")
-    runs = [("lead x tilt at 80 deg", sixteen(study, args.short))] + ([] if args.short else [("the whole study", study)])
+    runs = [("lead x tilt at 80 deg", sixteen(study, args.short))]
+    runs += [] if args.short else [("the whole study", study)]
     for label, s in runs:
         one, work1 = timed(s, 1)
         two, work2 = timed(s, 2)

@@ -99,8 +99,8 @@ def sweep_lines(report: SweepReport) -> list[str]:
     best, rank = best_rows(s, t)
     if len(best):
         show = list(s.keys) + [rank] + [m for m in s.metrics if m != rank][:3]
-        lines.append(f"  best {min(s.best, len(best))} by {rank} ({'lower' if METRICS[rank].lower_is_better else 'higher'}"
-                     " is better):")
+        better = "lower" if METRICS[rank].lower_is_better else "higher"
+        lines.append(f"  best {min(s.best, len(best))} by {rank} ({better} is better):")
         lines += ["    " + line for line in _table(best.head(s.best), ["id"] + show, _headers(s.keys, show))]
     return lines
 

@@ -7,19 +7,21 @@ cluster by address, scheduler file or the ``DASK_SCHEDULER_ADDRESS`` variable (s
 ``dask worker``, or Dask's deployers for Kubernetes and HPC), waiting at most ``timeout`` seconds for it.  The
 study is sent to every worker once; each task builds its design from it (workers need no shared file system),
 runs it single-threaded (the compiled kernels' serial drivers: numba's threading layer is not entered, so
-concurrent tasks in one process are safe too) and returns one row.  At most a window of designs (four per worker
+concurrent tasks in one process are safe too) and returns one row.  At most a window of tasks (four per worker
 thread, at least :data:`MIN_WINDOW`) is submitted at a time, the next as each finishes: a study of 10^5 designs
-starts as quickly as one of ten, and the scheduler holds only the window.
+starts as quickly as one of ten, and the scheduler holds only the window.  A task runs one design, or as many
+quick ones as take :data:`TASK_SECONDS` at the pace measured so far (a task's scheduling costs milliseconds).
 
 **Output directory.** Nothing is written until the cluster is up: a study refused or a cluster not reached leaves no
-trace. ``DIR/study.json`` says which study it holds (its identity hash). The designs are written as they finish (within
-:data:`FLUSH_SECONDS`), those finished together into one ``DIR/designs/<id of the first>.parquet`` (to a temporary name, then renamed: a
-kill loses at most the designs in flight and those finished in the last half second, never half a file); ``DIR/sweep.parquet`` is all of them in study order,
-rewritten (the same way) at the end, when the designs' files become one. A run into a DIR of the same study skips
-the designs already there; a DIR of another study is an error unless ``force``, which empties it first. A design
-whose files do not validate is a row with ``status`` ``invalid``, one that raises while it runs (a stroke out of
-reach, a plan that fails) ``failed``, each with its ``error``: the study goes on. A metric that cannot be computed
-for a design (a pressure without a cylinder bore) is NaN, its reason in ``error``.
+trace. ``DIR/study.json`` says which study it holds (its identity hash). The designs are written as they finish
+(within :data:`FLUSH_SECONDS`), those finished together into one ``DIR/designs/<id of the first>.parquet`` (to a
+temporary name, then renamed: a kill loses at most the designs in flight and those finished in the last half second,
+never half a file); ``DIR/sweep.parquet`` is all of them in study order, rewritten (the same way) at the end, when
+the designs' files become one. A run into a DIR of the same study skips the designs already there; a DIR of another
+study is an error unless ``force``, which empties it first. A design whose files do not validate is a row with
+``status`` ``invalid``, one that raises while it runs (a stroke out of reach, a plan that fails) ``failed``, each
+with its ``error``: the study goes on. A metric that cannot be computed for a design (a pressure without a cylinder
+bore) is NaN, its reason in ``error``.
 """
 
 from __future__ import annotations
@@ -49,6 +51,8 @@ CONNECT_TIMEOUT = 20.0
 MIN_WINDOW = 32
 #: The longest a finished design waits to be written (s): those finished meanwhile share its file.
 FLUSH_SECONDS = 0.5
+#: A task runs as many designs as take this long (s; at most MAX_CHUNK): quick designs go in chunks.
+TASK_SECONDS, MAX_CHUNK = 0.2, 256
 
 
 def _require_dask():
@@ -272,6 +276,21 @@ def _todo(study: Study, done: set[str]) -> Iterator[tuple[int, str, dict]]:
             yield i, design_id, params
 
 
+def _run_chunk(task: Callable[..., dict], chunk: list[tuple[int, str, dict]], study: Study, section) -> list[dict]:
+    """Designs of one task, one after the other: their rows."""
+    return [task(index, design_id, params, study, section) for index, design_id, params in chunk]
+
+
+def _chunk_size(rows: list[dict], current: int) -> int:
+    """Designs per task: as many as take :data:`TASK_SECONDS` at the designs' pace so far (at most
+    :data:`MAX_CHUNK`), so that a task's scheduling is small beside its work; one for designs of seconds."""
+    seconds = [r["seconds"] for r in rows if isinstance(r.get("seconds"), float)]
+    if not seconds:
+        return current
+    mean = max(sum(seconds) / len(seconds), 1e-6)
+    return int(min(MAX_CHUNK, max(1, TASK_SECONDS // mean)))
+
+
 def run_study(study: Study, client, store: Store | None = None, section=None,
               progress: Callable[[dict], None] | None = None, task: Callable[..., dict] = run_design):
     """Every design of ``study`` not yet in ``store`` (opened), on ``client``; returns the table (a DataFrame,
@@ -284,17 +303,17 @@ def run_study(study: Study, client, store: Store | None = None, section=None,
     todo = _todo(study, store.done() if store is not None else set())
     threads = sum(client.nthreads().values())
     window = max(MIN_WINDOW, 4 * threads)
+    chunk = 1
     study_future = client.scatter(study, broadcast=True, hash=False)
     section_future = client.scatter(section, broadcast=True, hash=False) if section is not None else None
 
     def submit(n: int) -> list:
-        batch = list(itertools.islice(todo, n))
-        if not batch:
+        chunks = [c for c in (list(itertools.islice(todo, chunk)) for _ in range(n)) if c]
+        if not chunks:
             return []
-        index, ids, params = zip(*batch)
-        return client.map(task, index, ids, params, [study_future] * len(batch), [section_future] * len(batch),
-                          key=[f"design-{d}" for d in ids], pure=False, retries=2)
-
+        return client.map(_run_chunk, [task] * len(chunks), chunks, [study_future] * len(chunks),
+                          [section_future] * len(chunks), key=[f"designs-{c[0][1]}-{len(c)}" for c in chunks],
+                          pure=False, retries=2)
     queue = as_completed(submit(window), with_results=True)
     rows, pending = [], []
     last = time.monotonic()
@@ -308,8 +327,8 @@ def run_study(study: Study, client, store: Store | None = None, section=None,
 
     try:
         while not queue.is_empty():
-            # polled, not as_completed's blocking wait (which can sleep its 0.1 s after a design is in): a
-            # design finished is written within FLUSH_SECONDS, whenever the next one ends
+            # polled, not as_completed's blocking wait (which can sleep its 0.1 s after a design is in); the
+            # designs finished are written within FLUSH_SECONDS even while the next ones take long
             delay = 0.001
             while not queue.has_ready():
                 if pending and time.monotonic() - last >= FLUSH_SECONDS:
@@ -317,7 +336,8 @@ def run_study(study: Study, client, store: Store | None = None, section=None,
                 time.sleep(delay)
                 delay = min(2 * delay, 0.05)
             finished = queue.next_batch(block=False)
-            got = [row for _, row in finished]
+            got = [row for _, rows_of_task in finished for row in rows_of_task]
+            chunk = _chunk_size(got, chunk)
             (pending if store is not None else rows).extend(got)
             if progress is not None:
                 for row in got:
