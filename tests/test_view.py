@@ -133,3 +133,80 @@ def test_paths_of_a_chosen_set_of_picks(browser, pages):
     assert page.evaluate(count) == 72 * n
     assert log["errors"] == []
     page.close()
+
+
+def drawn_columns(page, rgb):
+    """Mean pixel column of the 3-D panel where the colour ``rgb`` (0..255) is drawn."""
+    from io import BytesIO
+
+    from PIL import Image
+
+    shot = np.asarray(Image.open(BytesIO(page.locator("#g3").screenshot())).convert("RGB")).astype(int)
+    hit = np.all(np.abs(shot - np.asarray(rgb)) < 40, axis=-1)
+    assert hit.sum() > 10, f"colour {rgb} is not drawn"
+    return np.nonzero(hit)[1].mean()
+
+
+def test_the_3d_view_shows_the_machine_s_right_on_the_right(browser, pages):
+    # seen from behind the machine (looking along +x, y up), picks on +z (the right head) are on the right of
+    # the picture: the drawing is not the machine's mirror image
+    from roadheader.viz.face import PLOT_ORDER
+
+    page, _ = open_page(browser, pages["head72"])
+    behind = np.array([-2.5, 0.4, 0.0])[list(PLOT_ORDER)]     # inertial (x, y, z) of the camera, in plot axes
+    colours = page.evaluate("""([eye]) => {
+        const gd = document.getElementById('g3'), z = [];
+        for (let j = 0; j < window.rhView.picks; j++) z.push(window.rhView.pick(0, j)[2]);
+        const c = z.map(v => v > 0 ? 'rgb(255,0,0)' : 'rgb(0,0,255)');
+        Plotly.restyle(gd, {visible: false}, [0, 1, 2, 3, 4, 5, 7]);
+        Plotly.restyle(gd, {'marker.color': [c], 'marker.showscale': false, 'marker.size': 6}, [6]);
+        return Plotly.relayout(gd, {'scene.camera.eye': {x: eye[0], y: eye[1], z: eye[2]},
+                                    'scene.camera.up': {x: 0, y: 0, z: 1}, showlegend: false})
+          .then(() => [z.filter(v => v > 0).length, z.filter(v => v <= 0).length]);
+    }""", [behind.tolist()])
+    assert colours[0] > 0 and colours[1] > 0
+    page.wait_for_timeout(300)
+    assert drawn_columns(page, (255, 0, 0)) > drawn_columns(page, (0, 0, 255)) + 20
+    page.close()
+
+
+def test_the_face_panel_shows_the_machine_s_right_on_the_right(browser, pages):
+    page, _ = open_page(browser, pages["head72"])
+    layout = page.evaluate("document.getElementById('face')._fullLayout.xaxis.range")
+    assert layout[0] < layout[1]                                   # u grows to the right
+    from roadheader.viz.face import U_LABEL, V_LABEL
+
+    assert page.evaluate("document.getElementById('face')._fullLayout.xaxis.title.text") == U_LABEL
+    assert page.evaluate("document.getElementById('face')._fullLayout.yaxis.title.text") == V_LABEL
+    z = page.evaluate("window.rhView.o3z()")                      # O3's inertial z in every frame
+    at = {}
+    for i in (int(np.argmin(z)), int(np.argmax(z))):
+        page.evaluate(f"window.rhView.setFrame({i})")
+        at[i] = page.locator("#face-dot").bounding_box()["x"]
+    assert max(z) - min(z) > 100
+    assert at[int(np.argmax(z))] > at[int(np.argmin(z))]         # the dot is further right where O3's z is larger
+    page.close()
+
+
+def test_axis_titles_are_inside_their_panels(browser, pages):
+    # nothing clipped at the panel edges, and the time axis' title under the lowest panel, not over the middle one
+    page, _ = open_page(browser, pages["head72"])
+    boxes = page.evaluate("""() => {
+        const out = {};
+        for (const id of ['ts', 'face']) {
+          const b = document.getElementById(id).getBoundingClientRect();
+          out[id] = {panel: [b.left, b.top, b.right, b.bottom], titles: [...document.querySelectorAll(
+            '#' + id + ' .xtitle, #' + id + ' .ytitle, #' + id + ' .y2title, #' + id + ' .y3title')].map(e => {
+              const r = e.getBoundingClientRect(); return [r.left, r.top, r.right, r.bottom]; })};
+        }
+        const ts = document.getElementById('ts')._fullLayout;
+        out.t_title_top = document.querySelector('#ts .xtitle').getBoundingClientRect().top;
+        out.y3_bottom = ts.yaxis3._offset + ts.yaxis3._length + document.getElementById('ts').getBoundingClientRect().top;
+        return out; }""")
+    for panel in ("ts", "face"):
+        left, top, right, bottom = boxes[panel]["panel"]
+        assert len(boxes[panel]["titles"]) >= 2
+        for l, t, r, b in boxes[panel]["titles"]:
+            assert left - 1 <= l and r <= right + 1 and top - 1 <= t and b <= bottom + 1, (panel, (l, t, r, b))
+    assert boxes["t_title_top"] > boxes["y3_bottom"]
+    page.close()

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
+from .face import face_axes
 from .plots import save_figure
 
 #: Angle bins of the depth and force envelopes, deg.
@@ -115,16 +116,16 @@ def figure_lacing(names, fc_mean: np.ndarray, f_peak: np.ndarray, volume: np.nda
 
 
 def figure_face(z: np.ndarray, y: np.ndarray, depth: np.ndarray, title: str = "") -> Figure:
-    """The rock face after the run, seen from the machine: how deep it was cut (mm) over the face plane."""
+    """The rock face after the run in the face view (:mod:`.face`: seen from the machine, +z to the right):
+    how deep it was cut (mm) over the face plane; ``z`` ``(nz,)``, ``y`` ``(ny,)`` mm the cell centres,
+    ``depth`` ``(ny, nz)`` mm."""
     fig = Figure(figsize=(8, 7))
     ax = fig.subplots()
     h = z[1] - z[0] if z.size > 1 else 1.0
     image = ax.imshow(depth, origin="lower", cmap="viridis", aspect="equal",
                       extent=(z[0] - h / 2, z[-1] + h / 2, y[0] - h / 2, y[-1] + h / 2))
     fig.colorbar(image, ax=ax, label="depth cut below the face (mm)", shrink=0.7)
-    ax.invert_xaxis()                                   # seen from the machine, +z is to the left
-    ax.set_xlabel("z (mm, seen from the machine: + to the left)")
-    ax.set_ylabel("y (mm)")
+    face_axes(ax)
     ax.set_title(title or "rock face after the run")
     fig.tight_layout()
     return fig

@@ -20,6 +20,7 @@ from mpl_toolkits.mplot3d.art3d import Line3DCollection
 
 from ..kinematics.forward import ForwardResult
 from ..model.machine import Machine
+from .face import U_LABEL, V_LABEL, face_axes, label_3d, plot_xyz
 
 #: Above this many picks the legend is left out (the lines still are drawn).
 LEGEND_MAX_PICKS = 8
@@ -92,23 +93,16 @@ def figure_pick_path(t: np.ndarray, res: ForwardResult, title: str = "") -> Figu
     """Paper Figure 7: the 3-D path of each pick tip (mm, inertial frame; y up)."""
     fig = Figure(figsize=(8, 7))
     ax = fig.add_subplot(projection="3d")
-    x, y, z = res["x"], res["y"], res["z"]
+    p = plot_xyz(res.picks.position)
     for j, name in enumerate(res.pick_names[:LEGEND_MAX_PICKS]):
-        # The inertial y axis is vertical: draw it as the plot's vertical axis.
-        ax.plot(x[:, j], z[:, j], y[:, j], lw=0.8, label=f"pick {name}")
-        ax.scatter(x[0, j], z[0, j], y[0, j], s=12, color="k")
-    _label_3d(ax)
+        ax.plot(p[:, j, 0], p[:, j, 1], p[:, j, 2], lw=0.8, label=f"pick {name}")
+        ax.scatter(*p[0, j], s=12, color="k")
+    label_3d(ax)
     if len(res.pick_names) > 1:
         ax.legend(fontsize="x-small")
     ax.set_title(title or f"Pick path, t = {t[0]:g} to {t[-1]:g} s (dot: start) (paper Fig. 7{_which(res)})")
     fig.tight_layout()
     return fig
-
-
-def _label_3d(ax) -> None:
-    ax.set_xlabel("x (mm)")
-    ax.set_ylabel("z (mm)")
-    ax.set_zlabel("y (mm, up)")
 
 
 #: fig8 draws each pick's path with at most this many segments.
@@ -122,8 +116,8 @@ def figure_all_pick_paths(t: np.ndarray, res: ForwardResult, title: str = "") ->
     step = max(1, -(-t.size // PATH_MAX_POINTS))
     p = res.picks.position[::step]
     speed = res["speed"][::step]
-    # segments (n_picks * (n - 1), 2, 3) in plot axes order (x, z, y)
-    pts = p[..., [0, 2, 1]].transpose(1, 0, 2)
+    # segments (n_picks * (n - 1), 2, 3) in the plot's axis order
+    pts = plot_xyz(p).transpose(1, 0, 2)
     segments = np.stack([pts[:, :-1], pts[:, 1:]], axis=2).reshape(-1, 2, 3)
     colour = ((speed[:-1] + speed[1:]) / 2).T.ravel()
     lines = Line3DCollection(segments, array=colour, cmap="viridis", linewidths=0.6)
@@ -132,7 +126,7 @@ def figure_all_pick_paths(t: np.ndarray, res: ForwardResult, title: str = "") ->
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
     ax.set_zlim(lo[2], hi[2])
-    _label_3d(ax)
+    label_3d(ax)
     fig.colorbar(lines, ax=ax, shrink=0.6, label="tip speed |v| (mm/s)")
     ax.set_title(title or f"All {len(res.pick_names)} pick paths, t = {t[0]:g} to {t[-1]:g} s")
     fig.tight_layout()
@@ -171,16 +165,18 @@ def figure_head_3d(machine: Machine) -> Figure:
         ring = np.linspace(0, 2 * np.pi, 48)
         r = head.tip_radius(z)
         for side in ((1, -1) if head.mirror else (1,)):
-            ax.plot_wireframe(r[:, None] * np.cos(ring), side * z[:, None] + 0 * ring, r[:, None] * np.sin(ring),
-                              color="0.75", linewidth=0.3, rstride=4, cstride=4)
-    ax.scatter(r1[:, 0], r1[:, 2], r1[:, 1], c="C3", s=14, depthshade=False)
+            wire = plot_xyz(np.stack([r[:, None] * np.cos(ring), r[:, None] * np.sin(ring),
+                                      side * z[:, None] + 0 * ring], axis=-1))
+            ax.plot_wireframe(wire[..., 0], wire[..., 1], wire[..., 2], color="0.75", linewidth=0.3, rstride=4,
+                              cstride=4)
+    tips, ends = plot_xyz(r1), plot_xyz(axes)
+    ax.scatter(tips[:, 0], tips[:, 1], tips[:, 2], c="C3", s=14, depthshade=False)
     length = 0.12 * float(np.max(np.linalg.norm(r1, axis=-1)))
-    ax.quiver(r1[:, 0], r1[:, 2], r1[:, 1], axes[:, 0], axes[:, 2], axes[:, 1], length=length, color="k",
+    ax.quiver(tips[:, 0], tips[:, 1], tips[:, 2], ends[:, 0], ends[:, 1], ends[:, 2], length=length, color="k",
               linewidth=0.6)
-    pts = np.concatenate([r1, r1 + length * axes])
-    ax.set_box_aspect(tuple(np.ptp(pts[:, [0, 2, 1]], axis=0) + 1.0))  # true proportions
-    ax.set_xlabel("x (mm)")
-    ax.set_ylabel("z, head axis (mm)")
+    ax.set_box_aspect(tuple(np.ptp(np.concatenate([tips, tips + length * ends]), axis=0) + 1.0))  # true proportions
+    ax.set_xlabel("z, head axis (mm, + right)")
+    ax.set_ylabel("x (mm)")
     ax.set_zlabel("y (mm)")
     ax.set_title(f"{machine.name}: picks and their axes, head frame at theta3 = 0")
     fig.tight_layout()
@@ -237,32 +233,39 @@ def _fill(ax, geom, **style) -> None:
         ax.add_patch(PathPatch(MPath(verts, codes), **style))
 
 
-def _face_axes(title: str):
-    fig = Figure(figsize=(9, 7))
+def _face_axes():
+    # constrained layout places the title and the legend around the axes after their aspect is set
+    fig = Figure(figsize=(9, 7.5), layout="constrained")
     return fig, fig.subplots()
 
 
-def _finish_face(fig, ax, section, title: str):
-    x, y = section.exterior.xy
-    ax.plot(x, y, color="k", lw=1.6, label="design outline")
-    ax.set_title(title)
-    ax.set_aspect("equal")
-    ax.autoscale_view()
-    ax.set_xlabel("lateral u (mm, + right)")
-    ax.set_ylabel("height v (mm, machine frame)")
+def _legend_below(fig, ax, **style) -> None:
+    """One legend entry per label, below the axes (constrained layout), where it covers nothing drawn."""
     handles, labels = ax.get_legend_handles_labels()
     unique = dict(zip(labels, handles))
-    ax.legend(unique.values(), unique.keys(), fontsize="small", loc="upper right")
+    fig.legend(unique.values(), unique.keys(), loc="outside lower center", **style)
+
+
+def _finish_face(fig, ax, section, title: str, facts: list[str]):
+    """The design outline, the face-view axes, a legend that hides nothing, and the title with ``facts``
+    on lines of their own (so that no line runs wider than the figure)."""
+    x, y = section.exterior.xy
+    ax.plot(x, y, color="k", lw=1.6, label="design outline")
+    ax.set_title("\n".join([title, *facts]), fontsize="medium")
+    ax.set_aspect("equal", adjustable="datalim")  # the axes keep the box the layout gives them
+    ax.autoscale_view()
+    face_axes(ax)
+    _legend_below(fig, ax, fontsize="small", ncol=3)
     ax.grid(True, alpha=0.3)
-    fig.tight_layout()
     return fig
 
 
 def figure_face_view(coverage, title: str, reach=None) -> Figure:
-    """Face view (mm; lateral u, + right, and height v) of :class:`~roadheader.planning.workspace.Coverage`:
+    """Face view (:mod:`.face`: u = z to the right, v = y up; mm) of
+    :class:`~roadheader.planning.workspace.Coverage`:
     what the head reaches over its strokes, the part of the section it can cut without over-cut, the part it
     cannot reach (red) and its reach beyond the line (orange, not a cut); optionally where O3 can go."""
-    fig, ax = _face_axes(title)
+    fig, ax = _face_axes()
     _fill(ax, coverage.cut, facecolor="#cfe3f5", edgecolor="#4a86c5", lw=0.8, label="head reach")
     if coverage.achievable is not None:
         _fill(ax, coverage.achievable, facecolor="#9ccc9c", alpha=0.6, edgecolor="none",
@@ -276,16 +279,17 @@ def figure_face_view(coverage, title: str, reach=None) -> Figure:
             rx, ry = poly.exterior.xy
             ax.plot(rx, ry, color="0.4", lw=0.8, ls=":", label="O3 reach")
     s = coverage.summary()
-    return _finish_face(fig, ax, coverage.section, f"{title}\nsection {s['section_m2']:.2f} m^2: achievable "
-                        f"{s['achievable_m2']:.3f} m^2, reached {100 * s['reached_fraction']:.2f}%, "
-                        f"reach beyond the line {s['beyond_m2']:.3f} m^2")
+    return _finish_face(fig, ax, coverage.section, title, [
+        f"section {s['section_m2']:.2f} m^2, achievable {s['achievable_m2']:.3f} m^2, "
+        f"reached {100 * s['reached_fraction']:.2f}%", f"reach beyond the line {s['beyond_m2']:.3f} m^2"])
 
 
 def figure_plan_face(areas, title: str, path: np.ndarray, stops: np.ndarray) -> Figure:
-    """Face view of a plan (:class:`~roadheader.planning.plan.PlanAreas`): what its run cuts, the achievable
+    """Face view (:mod:`.face`, mm) of a plan (:class:`~roadheader.planning.plan.PlanAreas`): what its run
+    cuts, the achievable
     area it leaves (red), what is out of reach without over-cut (purple), any over-cut (orange), and O3's
     path with its stops."""
-    fig, ax = _face_axes(title)
+    fig, ax = _face_axes()
     _fill(ax, areas.cut, facecolor="#cfe3f5", edgecolor="#4a86c5", lw=0.8, label="cut by the plan")
     _fill(ax, areas.remainder, facecolor="#7b3fa0", edgecolor="#7b3fa0", lw=0.5, label="out of reach without over-cut")
     _fill(ax, areas.uncut, facecolor="#d0021b", edgecolor="#d0021b", lw=0.5, label="achievable, uncut")
@@ -293,9 +297,9 @@ def figure_plan_face(areas, title: str, path: np.ndarray, stops: np.ndarray) -> 
     ax.plot(path[:, 0], path[:, 1], color="#2a7d2a", lw=1.0, label="O3 path")
     ax.plot(stops[:, 0], stops[:, 1], "o", color="#2a7d2a", ms=3, label="O3 stops")
     s = areas.summary()
-    return _finish_face(fig, ax, areas.section, f"{title}\ncut {100 * s['cut_of_achievable']:.2f}% of the "
-                        f"achievable {s['achievable_m2']:.3f} m^2, uncut {s['uncut_m2']:.4f} m^2, over-cut "
-                        f"{s['overcut_m2']:.4f} m^2, {s['cutting_time_s']:.0f} s")
+    return _finish_face(fig, ax, areas.section, title, [
+        f"cut {100 * s['cut_of_achievable']:.2f}% of the achievable {s['achievable_m2']:.3f} m^2 in "
+        f"{s['cutting_time_s']:.0f} s", f"uncut {s['uncut_m2']:.4f} m^2, over-cut {s['overcut_m2']:.4f} m^2"])
 
 
 #: Background colours of a plan's legs in its time series.
@@ -308,7 +312,7 @@ def figure_plan_motion(t: np.ndarray, actuators: dict[str, np.ndarray], o3: np.n
     (mm/s, with their limits dashed), the head centre O3 in the face view (u, v mm) and the tip speed (mm/s)
     of a few named picks; the background says which leg (pass, along the line, finish) is running.
     ``legs``: (kind, start s, duration s); ``limits``: actuator -> (rate, accel)."""
-    fig = Figure(figsize=(10, 10))
+    fig = Figure(figsize=(12, 10))
     axes = fig.subplots(4, 1, sharex=True)
     for i, ax in enumerate(axes):
         for kind, start, T in legs:
@@ -320,16 +324,17 @@ def figure_plan_motion(t: np.ndarray, actuators: dict[str, np.ndarray], o3: np.n
             axes[1].axhline(sign * limits[k][0], color=colour, lw=0.8, ls="--")
     axes[0].set_ylabel("stroke (mm)")
     axes[1].set_ylabel("rate (mm/s)")
-    axes[2].plot(t, o3[:, 0], color="C2", lw=1.2, label="u (lateral)")
-    axes[2].plot(t, o3[:, 1], color="C4", lw=1.2, label="v (height)")
-    axes[2].set_ylabel("O3, face view (mm)")
+    axes[2].plot(t, o3[:, 0], color="C2", lw=1.2, label=U_LABEL)
+    axes[2].plot(t, o3[:, 1], color="C4", lw=1.2, label=V_LABEL)
+    axes[2].set_ylabel("O3 in the face view (mm)")
     for name, v in speeds.items():
         axes[3].plot(t, v, lw=1.0, label=f"pick {name}")
     axes[3].set_ylabel("tip speed (mm/s)")
-    for ax in axes:
+    for ax in axes:  # beside the panel, where it covers no curve
         handles, labels = ax.get_legend_handles_labels()
         unique = dict(zip(labels, handles))
-        ax.legend(unique.values(), unique.keys(), fontsize="x-small", ncol=3, loc="upper right")
+        ax.legend(unique.values(), unique.keys(), fontsize="x-small", loc="upper left", bbox_to_anchor=(1.01, 1),
+                  borderaxespad=0)
     return _finish(fig, axes[:, None], title)
 
 

@@ -26,10 +26,12 @@ import numpy as np
 import plotly.offline
 import shapely
 
-from ..planning.workspace import face_view
 from ..errors import InputError
+from .face import AXIS_LABELS_3D, PLOT_ORDER, face_view, plotly_face_axes
 from .scene import Scene, build_scene
 
+#: The face panel's title: the view it shows (the axes say which way is right).
+FACE_TITLE = "face view, seen from the machine"
 #: At most this many frames are put in the page; longer runs show every k-th state.
 MAX_FRAMES = 1500
 HOVER_PX = 14
@@ -59,7 +61,8 @@ def build_html(scene: Scene, pick_names, actuators: dict[str, np.ndarray], angle
         "boom_axes": _r(scene.boom_axes, 9), "turntable_axes": _r(scene.turntable_axes, 9),
         "picks": _r(scene.picks, 3), "speed": _r(scene.speed, 3), "pick_names": list(pick_names),
         "rings": _r(scene.rings, 3), "turntable_radius": scene.turntable_radius, "hover_px": HOVER_PX,
-        "face": None if face is None else {
+        "plot_order": list(PLOT_ORDER), "axis_labels_3d": list(AXIS_LABELS_3D),
+        "face": None if face is None else {"title": FACE_TITLE, "axes": plotly_face_axes(),
             "section": [_r(r, 1) for r in face["section"]], "envelope": [_r(r, 1) for r in face["envelope"]],
             "uncovered": [_r(r, 1) for r in face["uncovered"]], "o3": _r(face["o3"], 1)},
     }

@@ -4,7 +4,7 @@ const n = D.n, P = D.pick_names.length;
 const g3 = document.getElementById("g3"), ts = document.getElementById("ts");
 const tooltip = document.getElementById("tooltip");
 const UNITS = {H: "mm", theta1: "rad", l_Y: "mm", l_S: "mm", theta3: "rad", theta2: "deg", theta4: "deg"};
-const view = {ready: false, frame: 0, frameCount: n, drawn: 0};
+const view = {ready: false, frame: 0, frameCount: n, drawn: 0, picks: P};
 window.rhView = view;
 document.getElementById("note").textContent = D.note;
 const slider = document.getElementById("slider"); slider.max = n - 1;
@@ -13,10 +13,11 @@ function pt(name, i) { const a = D.points[name]; return [a[3 * i], a[3 * i + 1],
 function axes(key, i) { const a = D[key]; const o = 9 * i;
   return [[a[o], a[o + 1], a[o + 2]], [a[o + 3], a[o + 4], a[o + 5]], [a[o + 6], a[o + 7], a[o + 8]]]; }
 function pick(i, j) { const o = 3 * (i * P + j); return [D.picks[o], D.picks[o + 1], D.picks[o + 2]]; }
-// plot axes are (x, z, y): the inertial y (up) is drawn vertical
+// the plot's axes X, Y, Z are the inertial axes D.plot_order (viz/face.py: right-handed, y up)
+const [OX, OY, OZ] = D.plot_order;
 function line(points) { const X = [], Y = [], Z = [];
   for (const p of points) { if (p === null) { X.push(null); Y.push(null); Z.push(null); }
-    else { X.push(p[0]); Y.push(p[2]); Z.push(p[1]); } } return [X, Y, Z]; }
+    else { X.push(p[OX]); Y.push(p[OY]); Z.push(p[OZ]); } } return [X, Y, Z]; }
 function add(a, b, s) { return [a[0] + s * b[0], a[1] + s * b[1], a[2] + s * b[2]]; }
 
 function machine(i) {
@@ -44,10 +45,12 @@ let vmin = Infinity, vmax = -Infinity; for (const v of D.speed) { vmin = Math.mi
 function chosen() { const want = document.getElementById("pickset").value.split(",").map(s => s.trim()).filter(s => s);
   return [...Array(P).keys()].filter(j => want.some(w => D.pick_names[j].startsWith(w))); }
 view.chosen = chosen;
+view.pick = pick;
+view.o3z = () => [...Array(n).keys()].map(i => pt("O3", i)[2]);
 function paths(mode) {
   const X = [], Y = [], Z = [], C = [];
   const js = mode === "all" ? [...Array(P).keys()] : mode === "first" ? [0] : mode === "set" ? chosen() : [];
-  for (const j of js) { for (let i = 0; i < n; i++) { const p = pick(i, j); X.push(p[0]); Y.push(p[2]); Z.push(p[1]);
+  for (const j of js) { for (let i = 0; i < n; i++) { const p = pick(i, j); X.push(p[OX]); Y.push(p[OY]); Z.push(p[OZ]);
     C.push(D.speed[i * P + j]); } X.push(null); Y.push(null); Z.push(null); C.push(null); }
   return {x: [X], y: [Y], z: [Z], "line.color": [C]};
 }
@@ -67,11 +70,13 @@ for (let i = 0; i < n; i += Math.max(1, Math.floor(n / 200))) for (const xyz of 
 const range = a => { let lo = Infinity, hi = -Infinity; for (const v of a) { lo = Math.min(lo, v); hi = Math.max(hi, v); }
   const pad = 0.05 * (hi - lo + 1); return [lo - pad, hi + pad]; };
 const R = all.map(range), span = R.map(r => r[1] - r[0]), big = Math.max(...span);
+// true proportions, the longest side 1; the camera far enough that the axes and their titles stay in view
+const axis3 = k => ({title: {text: D.axis_labels_3d[k]}, range: R[k]});
 const layout3 = {margin: {l: 0, r: 0, t: 0, b: 0}, showlegend: true, legend: {x: 0, y: 1, font: {size: 11}},
-  scene: {xaxis: {title: {text: "x (mm)"}, range: R[0]}, yaxis: {title: {text: "z (mm)"}, range: R[1]},
-          zaxis: {title: {text: "y (mm, up)"}, range: R[2]}, aspectmode: "manual",
-          aspectratio: {x: span[0] / big * 1.6, y: span[1] / big * 1.6, z: span[2] / big * 1.6},
-          camera: {eye: {x: -1.3, y: -1.5, z: 0.9}}}};
+  scene: {xaxis: axis3(0), yaxis: axis3(1), zaxis: axis3(2), aspectmode: "manual",
+          aspectratio: {x: span[0] / big, y: span[1] / big, z: span[2] / big},
+          // behind the machine and to its right, looking forward and down (plot axes: D.plot_order)
+          camera: {eye: {x: 0.9, y: -1.6, z: 0.8}}}};
 
 // time series: actuators (mm), angles (deg), pick speed (mm/s)
 const tsTraces = [], A = Object.keys(D.actuators), G = Object.keys(D.angles);
@@ -81,7 +86,7 @@ const vmaxT = [], v0 = []; for (let i = 0; i < n; i++) { const s = speedAt(i); v
 tsTraces.push({x: D.t, y: vmaxT, name: "max |v| (mm/s)", yaxis: "y3", line: {width: 1.5}});
 tsTraces.push({x: D.t, y: v0, name: "|v| " + D.pick_names[0], yaxis: "y3", line: {width: 1, dash: "dot"}});
 const layoutTs = {margin: {l: 55, r: 10, t: 10, b: 35}, showlegend: true, legend: {font: {size: 10}, orientation: "h", y: -0.18},
-  xaxis: {title: {text: "t (s)"}}, yaxis: {domain: [0.68, 1], title: {text: "mm"}},
+  xaxis: {title: {text: "t (s)"}, anchor: "y3"}, yaxis: {domain: [0.68, 1], title: {text: "mm"}},
   yaxis2: {domain: [0.35, 0.63], title: {text: "deg"}}, yaxis3: {domain: [0, 0.3], title: {text: "mm/s"}}};
 
 const values = document.getElementById("values");
@@ -99,8 +104,8 @@ if (D.face) {
     ...D.face.uncovered.map(r => ring(r, "uncovered", "rgba(208,2,27,0.6)", "#d0021b")),
     ...D.face.section.map(r => ring(r, "design outline", null, "#000"))];
   ft.forEach((tr, k) => { tr.showlegend = ft.findIndex(o => o.name === tr.name) === k; });
-  Plotly.newPlot(face, ft, {margin: {l: 55, r: 10, t: 25, b: 40}, title: {text: "face view", font: {size: 13}},
-    xaxis: {title: {text: "lateral u (mm)"}, scaleanchor: "y"}, yaxis: {title: {text: "height v (mm)"}}}, {displaylogo: false});
+  Plotly.newPlot(face, ft, {margin: {l: 55, r: 10, t: 25, b: 40}, title: {text: D.face.title, font: {size: 13}},
+    ...D.face.axes}, {displaylogo: false});
 }
 
 function setFrame(i) {
@@ -134,7 +139,7 @@ function place(el, gd, x, y) {
 function screenXY(p) {
   const sc = g3._fullLayout.scene._scene, cp = sc.glplot.cameraParams, ds = sc.dataScale;
   const mul = (m, v) => [0, 1, 2, 3].map(r => m[r] * v[0] + m[4 + r] * v[1] + m[8 + r] * v[2] + m[12 + r] * v[3]);
-  const q = mul(cp.projection, mul(cp.view, mul(cp.model, [p[0] * ds[0], p[2] * ds[1], p[1] * ds[2], 1])));
+  const q = mul(cp.projection, mul(cp.view, mul(cp.model, [p[OX] * ds[0], p[OY] * ds[1], p[OZ] * ds[2], 1])));
   const b = sc.container.getBoundingClientRect();
   return [b.left + window.scrollX + (q[0] / q[3] + 1) / 2 * b.width, b.top + window.scrollY + (1 - q[1] / q[3]) / 2 * b.height];
 }
