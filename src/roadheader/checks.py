@@ -3,7 +3,8 @@ naming the argument, instead of an ``IndexError`` or ``TypeError`` deep inside.
 
 The files are validated by their schemas (:mod:`roadheader.io.schemas`); these functions do the same for
 values that arrive from Python: numbers must be real numbers (not strings, bytes, booleans or ``None``),
-arrays must have the shape the function documents, choices must be among the valid ones.
+arrays must have the shape the function documents, choices must be among the valid ones.  Messages write
+numbers with :func:`~roadheader.errors.fmt`; a range error names the value's unit.
 """
 
 from __future__ import annotations
@@ -13,20 +14,26 @@ from numbers import Integral, Real
 
 import numpy as np
 
-from .errors import InputError
+from .errors import InputError, fmt
 
 
 def choice(value, name: str, valid: Iterable[str]) -> str:
     """``value`` if it is one of ``valid``, else :class:`InputError` listing them."""
     valid = tuple(valid)
     if not isinstance(value, str) or value not in valid:
-        raise InputError(f"{name}={value!r}; valid: {', '.join(map(repr, valid))}", key=name)
+        shown = repr(str(value)) if isinstance(value, str) else fmt(value)
+        raise InputError(f"{name}={shown:.60}; valid: {', '.join(map(repr, valid))}", key=name)
     return value
+
+
+def _shown(x) -> str:
+    """A value in a message: a number as people write it, anything else by its repr (at most 40 characters)."""
+    return f"{fmt(x) if isinstance(x, (Real, np.bool_, np.ndarray)) else repr(x):.40}"
 
 
 def _reject_non_numbers(x, name: str) -> None:
     if x is None or isinstance(x, (str, bytes, bytearray, bool, np.bool_)):
-        raise InputError(f"{name} is {type(x).__name__} {x!r:.40}; give a number or an array of numbers", key=name)
+        raise InputError(f"{name} is {type(x).__name__} {_shown(x)}; give a number or an array of numbers", key=name)
 
 
 def real_array(x, name: str, *, ndim: int | tuple[int, ...] | None = None, keep_float_dtype: bool = False,
@@ -64,9 +71,19 @@ def vector(x, name: str, length: int = 3) -> np.ndarray:
     return a
 
 
-def real(x, name: str, *, lo: float | None = None, hi: float | None = None, lo_open: bool = False,
+def _outside(name: str, v: float, unit: str, interval: str, bounds) -> InputError:
+    """``name = v is outside interval unit``; ``v`` with all its digits if ``%.6g`` would show it equal to
+    one of the ``bounds``."""
+    shown = fmt(v)
+    if shown in (fmt(b) for b in bounds if b is not None):
+        shown = f"{v:.17g}"
+    return InputError(f"{name} = {shown} is outside {interval}{' ' + unit if unit else ''}", key=name)
+
+
+def real(x, name: str, *, unit: str, lo: float | None = None, hi: float | None = None, lo_open: bool = False,
          hi_open: bool = False) -> float:
-    """A finite real number within ``[lo, hi]`` (ends open as asked)."""
+    """A finite real number within ``[lo, hi]`` (ends open as asked); ``unit`` (``"mm"``, ``"MPa"``, ``"rad"``,
+    ``""`` for a ratio) is what the error says the value and its range are in."""
     _reject_non_numbers(x, name)
     if isinstance(x, np.ndarray) and x.ndim == 0:
         x = x[()]
@@ -74,21 +91,20 @@ def real(x, name: str, *, lo: float | None = None, hi: float | None = None, lo_o
         raise InputError(f"{name} is {type(x).__name__}; give a real number", key=name)
     v = float(x)
     if not np.isfinite(v):
-        raise InputError(f"{name} = {v!r}; give a finite number", key=name)
+        raise InputError(f"{name} = {fmt(v)}; give a finite number", key=name)
     below = lo is not None and (v <= lo if lo_open else v < lo)
     above = hi is not None and (v >= hi if hi_open else v > hi)
     if below or above:
-        left = "(" if lo_open else "["
-        right = ")" if hi_open else "]"
-        raise InputError(f"{name} = {v:.10g} is outside {left}{'-inf' if lo is None else f'{lo:g}'}, "
-                         f"{'inf' if hi is None else f'{hi:g}'}{right}", key=name)
+        interval = (f"{'(' if lo_open else '['}{'-inf' if lo is None else fmt(lo)}, "
+                    f"{'inf' if hi is None else fmt(hi)}{')' if hi_open else ']'}")
+        raise _outside(name, v, unit, interval, (lo, hi))
     return v
 
 
 def integer(x, name: str, *, lo: int | None = None, hi: int | None = None) -> int:
-    """An integer within ``[lo, hi]`` (booleans are not integers here)."""
+    """An integer within ``[lo, hi]`` (booleans are not integers here): a count, so its range has no unit."""
     if isinstance(x, (bool, np.bool_)) or not isinstance(x, Integral):
-        raise InputError(f"{name} = {x!r:.40}; give a whole number", key=name)
+        raise InputError(f"{name} = {_shown(x)}; give a whole number", key=name)
     v = int(x)
     if (lo is not None and v < lo) or (hi is not None and v > hi):
         raise InputError(f"{name} = {v} is outside [{lo if lo is not None else '-inf'}, "

@@ -4,14 +4,58 @@ The CLI prints ``error: <message>`` and exits with status 2 for any
 :class:`RoadheaderError`; library users catch the subclass they care about.
 :class:`InputError` is also a :class:`ValueError`, so ``except ValueError``
 keeps working for callers who do not know this package's classes.
+
+Numbers in messages are written as people write them, through :func:`fmt` (``%.6g``; vectors as
+``[1.5, 2, 3]``), never as NumPy's reprs (``np.float64(1.5)``, ``array([...])``).  With the environment
+variable :data:`STRICT_ENV` set (the test suite sets it, for itself and every CLI it starts), building an
+error whose message shows such a repr raises :class:`AssertionError` instead.
 """
 
 from __future__ import annotations
 
 import copy
+import os
 import re
+from numbers import Integral, Real
 
 import numpy as np
+
+#: Significant digits of a number in a message.
+DIGITS = 6
+
+
+def fmt(value, digits: int = DIGITS) -> str:
+    """``value`` as people write it in a sentence: a real number ``%.6g`` (``1.5``, ``211.507``, ``1e+200``,
+    ``nan``, ``inf``), an integer whole, a boolean ``True``/``False``, an array, list or tuple of numbers as
+    ``[a, b, c]`` (nested for more dimensions); anything else as ``str``."""
+    if isinstance(value, (bool, np.bool_)):
+        return str(bool(value))
+    if isinstance(value, Integral):
+        return str(int(value))
+    if isinstance(value, Real):
+        return f"{float(value):.{digits}g}"
+    if isinstance(value, np.ndarray) and value.ndim == 0:
+        return fmt(value[()], digits)
+    if isinstance(value, (np.ndarray, list, tuple)):
+        return "[" + ", ".join(fmt(v, digits) for v in value) + "]"
+    if isinstance(value, np.generic):
+        return str(value.item())
+    return str(value)
+
+
+#: NumPy's reprs, which no message may show: ``np.float64(1.5)``, ``np.int64(3)``, ``np.True_``, ``array([..])``.
+NUMPY_REPR = re.compile(r"\bnp\.\w+\(|\bnp\.(True|False)_|\barray\(")
+#: Set (to anything): an error whose message shows a NumPy repr is an AssertionError (the tests' strict mode).
+STRICT_ENV = "ROADHEADER_STRICT_MESSAGES"
+
+
+def _message(text) -> str:
+    """Every error's message, one line (:func:`one_line`); in strict mode (:data:`STRICT_ENV`) checked for
+    NumPy reprs."""
+    text = one_line(str(text))
+    if STRICT_ENV in os.environ and NUMPY_REPR.search(text):
+        raise AssertionError(f"an error message shows a NumPy repr (format numbers with errors.fmt): {text}")
+    return text
 
 
 class RoadheaderError(Exception):
@@ -19,11 +63,11 @@ class RoadheaderError(Exception):
     characters in it (a newline in a user's value) are written as escapes (:func:`one_line`)."""
 
     def __init__(self, message: str = ""):
-        super().__init__(one_line(str(message)))
+        super().__init__(_message(message))
 
     def _with_prefix(self, prefix: str):
         new = copy.copy(self)
-        new.args = (one_line(f"{prefix}{self.args[0]}"),)
+        new.args = (_message(f"{prefix}{self.args[0]}"),)
         return new
 
 

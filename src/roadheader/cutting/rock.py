@@ -57,20 +57,20 @@ class Rock:
         if not isinstance(self.name, str) or not self.name:
             raise InputError("name must be a non-empty string", key="name")
         put = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 -- frozen: fields are set once, here
-        put("ucs", checks.real(self.ucs, "ucs", lo=0.0, lo_open=True, hi=MAX_STRENGTH))
-        put("bts", checks.real(self.bts, "bts", lo=0.0, lo_open=True, hi=MAX_STRENGTH))
+        put("ucs", checks.real(self.ucs, "ucs", unit="MPa", lo=0.0, lo_open=True, hi=MAX_STRENGTH))
+        put("bts", checks.real(self.bts, "bts", unit="MPa", lo=0.0, lo_open=True, hi=MAX_STRENGTH))
         if self.bts >= self.ucs:
             raise InputError(f"bts = {self.bts:g} MPa must be smaller than ucs = {self.ucs:g} MPa (a rock's tensile "
                              "strength is a fraction of its compressive strength)", key="bts")
         checks.choice(self.model, "model", MODELS)
-        put("normal_ratio", checks.real(self.normal_ratio, "normal_ratio", lo=0.0, hi=10.0))
-        put("face_x", checks.real(self.face_x, "face.x", lo=-MAX_LENGTH, hi=MAX_LENGTH))
+        put("normal_ratio", checks.real(self.normal_ratio, "normal_ratio", unit="", lo=0.0, hi=10.0))
+        put("face_x", checks.real(self.face_x, "face.x", unit="mm", lo=-MAX_LENGTH, hi=MAX_LENGTH))
         if self.friction_angle is None:
             if self.model in FRICTION_MODELS:
                 raise InputError(f"model {self.model!r} needs friction_angle (rad, the friction angle between pick "
                                  "and rock, typically 0.14 to 0.28)", key="friction_angle")
         else:
-            put("friction_angle", checks.real(self.friction_angle, "friction_angle", lo=0.0, hi=np.pi / 2,
+            put("friction_angle", checks.real(self.friction_angle, "friction_angle", unit="rad", lo=0.0, hi=np.pi / 2,
                                               hi_open=True))
         put("notes", tuple(self.notes))
 

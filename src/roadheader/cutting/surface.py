@@ -54,7 +54,7 @@ class RockSurface:
     def covering(cls, z_range: tuple[float, float], y_range: tuple[float, float], resolution: float,
                  face_x: float) -> RockSurface:
         """The uncut face over ``z_range`` x ``y_range`` (mm), with a cell of margin on every side."""
-        h = checks.real(resolution, "resolution", lo=MIN_RESOLUTION, hi=1e4)
+        h = checks.real(resolution, "resolution", unit="mm", lo=MIN_RESOLUTION, hi=1e4)
         (za, zb), (ya, yb) = z_range, y_range
         nz = int(np.ceil((zb - za) / h)) + 3
         ny = int(np.ceil((yb - ya) / h)) + 3

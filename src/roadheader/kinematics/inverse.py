@@ -80,7 +80,7 @@ def head_centre() -> Point:
 
 def pick_point(machine: Machine, name: str, theta3: float = 0.0) -> Point:
     """The named pick at head angle ``theta3``; :class:`InputError` naming the valid picks if unknown."""
-    theta3 = checks.real(theta3, "theta3", lo=-1e9, hi=1e9)
+    theta3 = checks.real(theta3, "theta3", unit="rad", lo=-1e9, hi=1e9)
     if name not in machine.pick_names:
         shown = ", ".join(machine.pick_names[:10]) + (" ..." if machine.n_picks > 10 else "")
         raise InputError(f"no pick named {name!r}; the machine's picks are {shown}")

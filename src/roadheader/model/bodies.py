@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import checks
-from ..errors import InputError
+from ..errors import InputError, fmt
 from .bounds import MAX_INERTIA, MAX_LENGTH, MAX_MASS
 from .values import frozen, value_class
 
@@ -57,10 +57,10 @@ class RigidBody:
     inertia: np.ndarray = field(default_factory=lambda: np.zeros(6))
 
     def __post_init__(self):
-        object.__setattr__(self, "mass", checks.real(self.mass, "mass", lo=0.0, hi=MAX_MASS))
+        object.__setattr__(self, "mass", checks.real(self.mass, "mass", unit="kg", lo=0.0, hi=MAX_MASS))
         com = checks.vector(self.com, "com")
         if np.abs(com).max() > MAX_LENGTH:
-            raise InputError(f"com = {list(com)} mm: a component exceeds {MAX_LENGTH:g} mm", key="com")
+            raise InputError(f"com = {fmt(com)} mm: a component exceeds {MAX_LENGTH:g} mm", key="com")
         entries = checks.vector(self.inertia, "inertia", 6)
         if np.abs(entries).max() > MAX_INERTIA:
             raise InputError(f"inertia: an entry exceeds {MAX_INERTIA:g} kg m^2", key="inertia")
@@ -68,10 +68,10 @@ class RigidBody:
             principal = np.linalg.eigvalsh(inertia_tensor(entries))
             scale = principal.max()
             if principal.min() <= INERTIA_RTOL * scale:
-                raise InputError(f"inertia {list(entries)} kg m^2 is not positive definite (principal moments "
+                raise InputError(f"inertia {fmt(entries)} kg m^2 is not positive definite (principal moments "
                                  f"{', '.join(f'{p:.6g}' for p in principal)}); a real body's are all > 0", key="inertia")
             if principal[2] > principal[0] + principal[1] + INERTIA_RTOL * scale:
-                raise InputError(f"inertia {list(entries)} kg m^2 breaks the triangle inequality: principal moments "
+                raise InputError(f"inertia {fmt(entries)} kg m^2 breaks the triangle inequality: principal moments "
                                  f"{', '.join(f'{p:.6g}' for p in principal)}, the largest exceeds the sum of the "
                                  "other two", key="inertia")
         object.__setattr__(self, "com", frozen(com))
@@ -107,12 +107,12 @@ class Dynamics:
         object.__setattr__(self, "bodies", bodies)
         g = checks.vector(self.gravity, "gravity")
         if np.abs(g).max() > 1e4:
-            raise InputError(f"gravity = {list(g)} m/s^2 is beyond any planet's", key="gravity")
+            raise InputError(f"gravity = {fmt(g)} m/s^2 is beyond any planet's", key="gravity")
         object.__setattr__(self, "gravity", frozen(g))
         object.__setattr__(self, "lift_cylinders", checks.integer(self.lift_cylinders, "lift_cylinders", lo=1, hi=64))
         for k in ("cylinder_bore", "cylinder_rod"):
             if getattr(self, k) is not None:
-                object.__setattr__(self, k, checks.real(getattr(self, k), k, lo=0.0, lo_open=True, hi=MAX_LENGTH))
+                object.__setattr__(self, k, checks.real(getattr(self, k), k, unit="mm", lo=0.0, lo_open=True, hi=MAX_LENGTH))
         if self.cylinder_rod is not None and self.cylinder_bore is None:
             raise InputError("cylinder_rod is given without cylinder_bore; give the bore too", key="cylinder_rod")
         if self.cylinder_rod is not None and self.cylinder_rod >= self.cylinder_bore:

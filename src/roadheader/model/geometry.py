@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import checks
-from ..errors import InputError
+from ..errors import InputError, fmt
 from .bounds import MAX_ANGLE, MAX_LENGTH, MIN_DIVISOR_LENGTH
 from .rotations import I1, I2, Sz, e1, wrap_angle
 from .values import frozen, value_class
@@ -88,13 +88,13 @@ class Geometry:
     def __post_init__(self):
         put = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 -- frozen: fields are set once, here
         for k in ("l_Z", "l_J"):
-            put(k, checks.real(getattr(self, k), k, lo=0.0, lo_open=True, hi=MAX_LENGTH))
-        put("pinion_radius", checks.real(self.pinion_radius, "pinion_radius", lo=MIN_DIVISOR_LENGTH, hi=MAX_LENGTH))
-        put("theta2_guess", checks.real(self.theta2_guess, "theta2_guess", lo=-MAX_ANGLE, hi=MAX_ANGLE))
+            put(k, checks.real(getattr(self, k), k, unit="mm", lo=0.0, lo_open=True, hi=MAX_LENGTH))
+        put("pinion_radius", checks.real(self.pinion_radius, "pinion_radius", unit="mm", lo=MIN_DIVISOR_LENGTH, hi=MAX_LENGTH))
+        put("theta2_guess", checks.real(self.theta2_guess, "theta2_guess", unit="rad", lo=-MAX_ANGLE, hi=MAX_ANGLE))
         for k in ("r2", "r3", "r4"):
             v = checks.vector(getattr(self, k), k)
             if np.abs(v).max() > MAX_LENGTH:
-                raise InputError(f"{k} = {list(v)} mm: a component exceeds {MAX_LENGTH:g} mm", key=k)
+                raise InputError(f"{k} = {fmt(v)} mm: a component exceeds {MAX_LENGTH:g} mm", key=k)
             put(k, frozen(v))
         r3z, r4z = self.r3[2], self.r4[2]
         if abs(r3z - r4z) > PLANE_TOLERANCE * max(1.0, abs(r3z), abs(r4z)):

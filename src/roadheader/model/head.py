@@ -70,7 +70,7 @@ class ProfileSection:
     def __post_init__(self):
         checks.choice(self.shape, "shape", SHAPES)
         for k in ("z0", "z1", "r0", "r1", "center"):
-            object.__setattr__(self, k, checks.real(getattr(self, k), k, lo=-MAX_LENGTH, hi=MAX_LENGTH))
+            object.__setattr__(self, k, checks.real(getattr(self, k), k, unit="mm", lo=-MAX_LENGTH, hi=MAX_LENGTH))
         if not 0 <= self.z0 < self.z1:
             raise InputError(f"z = [{self.z0}, {self.z1}] must satisfy 0 <= z0 < z1 (mm; the head on +z, mirror "
                              "for the other)", key="z")
@@ -124,12 +124,12 @@ class CuttingHead:
         if total > MAX_PICKS:
             raise InputError(f"starts x picks_per_line{' x 2 (mirror)' if self.mirror else ''} = {total} picks; at "
                              f"most {MAX_PICKS} are supported", key="starts")
-        put("lead", checks.real(self.lead, "lead", lo=-1e3 * MAX_LENGTH, hi=1e3 * MAX_LENGTH))
+        put("lead", checks.real(self.lead, "lead", unit="mm", lo=-1e3 * MAX_LENGTH, hi=1e3 * MAX_LENGTH))
         if self.lead == 0:
             raise InputError("lead must be non-zero (mm per turn; its sign is the hand of the helix)", key="lead")
         for k in ("phase", "tilt", "skew"):
-            put(k, checks.real(getattr(self, k), k, lo=-MAX_ANGLE, hi=MAX_ANGLE))
-        put("tip_angle", checks.real(self.tip_angle, "tip_angle", lo=0.0, hi=np.pi, lo_open=True, hi_open=True))
+            put(k, checks.real(getattr(self, k), k, unit="rad", lo=-MAX_ANGLE, hi=MAX_ANGLE))
+        put("tip_angle", checks.real(self.tip_angle, "tip_angle", unit="rad", lo=0.0, hi=np.pi, lo_open=True, hi_open=True))
         put("mirror", bool(self.mirror))
         sections = tuple(self.sections)
         if not sections or not all(isinstance(s, ProfileSection) for s in sections):
@@ -151,7 +151,7 @@ class CuttingHead:
     def from_helix_angle(cls, helix_angle: float, sections, axial=None, **kw) -> CuttingHead:
         """The head whose lines make ``helix_angle`` (rad, ``0 < |beta| < pi/2``) with the plane of rotation
         at the largest tip radius R: ``lead = 2 pi R tan beta``."""
-        beta = checks.real(helix_angle, "helix_angle", lo=-np.pi / 2, hi=np.pi / 2, lo_open=True, hi_open=True)
+        beta = checks.real(helix_angle, "helix_angle", unit="rad", lo=-np.pi / 2, hi=np.pi / 2, lo_open=True, hi_open=True)
         if beta == 0:
             raise InputError("helix_angle must satisfy 0 < |beta| < pi/2 rad", key="helix_angle")
         probe = cls(1, 1, 1.0, tuple(sections), axial)

@@ -13,7 +13,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from ..errors import ProfileError
+from ..errors import ProfileError, fmt
 from ..model.bounds import MAX_TIME
 
 #: Any position, rate or acceleration a profile may state (its actuator's own bounds apply when evaluated).
@@ -28,7 +28,7 @@ def _check_numbers(profile) -> None:
             raise ProfileError(f"{f.name} = {v!r}: give a number", key=f.name)
         bound = MAX_TIME if f.name.startswith("t_") else MAX_VALUE
         if not abs(float(v)) <= bound:
-            raise ProfileError(f"{f.name} = {v!r} must be finite with magnitude at most {bound:g}", key=f.name)
+            raise ProfileError(f"{f.name} = {fmt(v)} must be finite with magnitude at most {bound:g}", key=f.name)
         object.__setattr__(profile, f.name, float(v))
 
 #: Relative tolerance within which an over-specified trapezoid's end position counts as consistent.

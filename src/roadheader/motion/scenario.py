@@ -42,8 +42,8 @@ class Scenario:
     def __post_init__(self):
         if not isinstance(self.name, str) or not self.name:
             raise InputError("name must be a non-empty string", key="name")
-        duration = checks.real(self.duration, "duration", lo=0.0, lo_open=True, hi=MAX_TIME)
-        dt = checks.real(self.dt, "dt", lo=0.0, lo_open=True)
+        duration = checks.real(self.duration, "duration", unit="s", lo=0.0, lo_open=True, hi=MAX_TIME)
+        dt = checks.real(self.dt, "dt", unit="s", lo=0.0, lo_open=True)
         if dt > duration:
             raise InputError(f"dt = {dt:g} s is longer than duration = {duration:g} s", key="dt")
         object.__setattr__(self, "duration", duration)

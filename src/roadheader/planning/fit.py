@@ -65,7 +65,7 @@ class Fit:
     _edges: tuple = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
-        checks.real(self.tolerance, "overcut_tolerance", lo=0.0, hi=MAX_LENGTH)
+        checks.real(self.tolerance, "overcut_tolerance", unit="mm", lo=0.0, hi=MAX_LENGTH)
         hull = shapely.convex_hull(self.section)
         ring = np.asarray(shapely.orient_polygons(hull).exterior.coords)      # counter-clockwise
         d = np.diff(ring, axis=0)

@@ -24,8 +24,8 @@ class RateLimits:
     accel: float
 
     def __post_init__(self):
-        object.__setattr__(self, "rate", checks.real(self.rate, "rate", lo=0.0, lo_open=True, hi=MAX_LINEAR_RATE))
-        object.__setattr__(self, "accel", checks.real(self.accel, "accel", lo=0.0, lo_open=True,
+        object.__setattr__(self, "rate", checks.real(self.rate, "rate", unit="mm/s", lo=0.0, lo_open=True, hi=MAX_LINEAR_RATE))
+        object.__setattr__(self, "accel", checks.real(self.accel, "accel", unit="mm/s^2", lo=0.0, lo_open=True,
                                                       hi=MAX_LINEAR_ACCEL))
 
 
@@ -56,19 +56,19 @@ class PlanOptions:
 
     def __post_init__(self):
         put = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 -- frozen: fields are set once, here
-        put("margin", checks.real(self.margin, "margin", lo=0.0, hi=MAX_LENGTH))
+        put("margin", checks.real(self.margin, "margin", unit="mm", lo=0.0, hi=MAX_LENGTH))
         if self.step is not None:
-            put("step", checks.real(self.step, "step", lo=0.0, lo_open=True, hi=MAX_LENGTH))
+            put("step", checks.real(self.step, "step", unit="mm", lo=0.0, lo_open=True, hi=MAX_LENGTH))
         checks.choice(self.start, "start", ("floor", "roof"))
         if self.l_S is not None:
-            put("l_S", checks.real(self.l_S, "l_S", lo=-MAX_LENGTH, hi=MAX_LENGTH))
-        put("overcut_tolerance", checks.real(self.overcut_tolerance, "overcut_tolerance", lo=0.0, hi=MAX_LENGTH))
-        put("standoff", checks.real(self.standoff, "standoff", lo=0.0, lo_open=True, hi=MAX_LENGTH))
+            put("l_S", checks.real(self.l_S, "l_S", unit="mm", lo=-MAX_LENGTH, hi=MAX_LENGTH))
+        put("overcut_tolerance", checks.real(self.overcut_tolerance, "overcut_tolerance", unit="mm", lo=0.0, hi=MAX_LENGTH))
+        put("standoff", checks.real(self.standoff, "standoff", unit="mm", lo=0.0, lo_open=True, hi=MAX_LENGTH))
         if not isinstance(self.finish, bool):
             raise InputError(f"finish must be true or false, got {self.finish!r}", key="finish")
-        put("omega3", checks.real(self.omega3, "omega3", lo=-MAX_ANGULAR_RATE, hi=MAX_ANGULAR_RATE))
-        put("dt", checks.real(self.dt, "dt", lo=MIN_DT, hi=MAX_TIME))
-        put("sample", checks.real(self.sample, "sample", lo=MIN_SAMPLE, hi=MAX_TIME))
+        put("omega3", checks.real(self.omega3, "omega3", unit="rad/s", lo=-MAX_ANGULAR_RATE, hi=MAX_ANGULAR_RATE))
+        put("dt", checks.real(self.dt, "dt", unit="s", lo=MIN_DT, hi=MAX_TIME))
+        put("sample", checks.real(self.sample, "sample", unit="s", lo=MIN_SAMPLE, hi=MAX_TIME))
         for k in ("H", "l_Y"):
             if not isinstance(getattr(self, k), RateLimits):
                 raise InputError(f"{k} must be RateLimits(rate, accel)", key=k)

@@ -53,9 +53,9 @@ class Section:
             raise InputError(f"outline must be a shapely Polygon, got {type(self.outline).__name__}", key="outline")
         object.__setattr__(self, "outline", polygon(np.asarray(self.outline.exterior.coords)[:-1]))
         if self.floor is not None:
-            object.__setattr__(self, "floor", checks.real(self.floor, "floor", lo=-MAX_LENGTH, hi=MAX_LENGTH))
-        object.__setattr__(self, "centre", checks.real(self.centre, "centre", lo=-MAX_LENGTH, hi=MAX_LENGTH))
-        object.__setattr__(self, "heading", checks.real(self.heading, "heading", lo=-MAX_ANGLE, hi=MAX_ANGLE))
+            object.__setattr__(self, "floor", checks.real(self.floor, "floor", unit="mm", lo=-MAX_LENGTH, hi=MAX_LENGTH))
+        object.__setattr__(self, "centre", checks.real(self.centre, "centre", unit="mm", lo=-MAX_LENGTH, hi=MAX_LENGTH))
+        object.__setattr__(self, "heading", checks.real(self.heading, "heading", unit="rad", lo=-MAX_ANGLE, hi=MAX_ANGLE))
         if self.plan is not None and not isinstance(self.plan, PlanOptions):
             raise InputError(f"plan must be PlanOptions or None, got {type(self.plan).__name__}", key="plan")
 
@@ -70,7 +70,7 @@ class Section:
 
 
 def _length(x, name: str, lo: float = 0.0) -> float:
-    return checks.real(x, name, lo=lo, lo_open=lo == 0.0, hi=MAX_LENGTH)
+    return checks.real(x, name, unit="mm", lo=lo, lo_open=lo == 0.0, hi=MAX_LENGTH)
 
 
 def rectangle(width: float, height: float) -> shapely.Polygon:
@@ -87,7 +87,7 @@ def trapezoid(bottom_width: float, top_width: float, height: float) -> shapely.P
 def arch(width: float, wall_height: float, rise: float) -> shapely.Polygon:
     """Straight walls of ``wall_height`` and a circular arch of ``rise`` (<= width / 2) over the full ``width``."""
     half = _length(width, "width") / 2
-    wall = checks.real(wall_height, "wall_height", lo=0.0, hi=MAX_LENGTH)
+    wall = checks.real(wall_height, "wall_height", unit="mm", lo=0.0, hi=MAX_LENGTH)
     rise = _length(rise, "rise")
     if rise > half + 1e-9:
         raise InputError(f"arch rise {rise} mm exceeds half the width ({half} mm)", key="rise")
