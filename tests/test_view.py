@@ -188,6 +188,16 @@ def test_the_face_panel_shows_the_machine_s_right_on_the_right(browser, pages):
     page.close()
 
 
+@pytest.mark.parametrize("which", ["paper", "head72"])
+def test_the_3d_axes_fit_in_their_panel(browser, pages, which):
+    # the whole box of the 3-D axes, with room for the tick labels and titles outside it, is on the page
+    page, _ = open_page(browser, pages[which])
+    box = page.locator("#g3").bounding_box()
+    for x, y in page.evaluate("window.rhView.boxCorners()"):
+        assert box["x"] + 40 < x < box["x"] + box["width"] - 40 and box["y"] + 40 < y < box["y"] + box["height"] - 40
+    page.close()
+
+
 def test_axis_titles_are_inside_their_panels(browser, pages):
     # nothing clipped at the panel edges, and the time axis' title under the lowest panel, not over the middle one
     page, _ = open_page(browser, pages["head72"])
@@ -201,7 +211,8 @@ def test_axis_titles_are_inside_their_panels(browser, pages):
         }
         const ts = document.getElementById('ts')._fullLayout;
         out.t_title_top = document.querySelector('#ts .xtitle').getBoundingClientRect().top;
-        out.y3_bottom = ts.yaxis3._offset + ts.yaxis3._length + document.getElementById('ts').getBoundingClientRect().top;
+        const top = document.getElementById('ts').getBoundingClientRect().top;
+        out.y3_bottom = top + ts.yaxis3._offset + ts.yaxis3._length;
         return out; }""")
     for panel in ("ts", "face"):
         left, top, right, bottom = boxes[panel]["panel"]

@@ -239,11 +239,16 @@ def _face_axes():
     return fig, fig.subplots()
 
 
-def _legend_below(fig, ax, **style) -> None:
-    """One legend entry per label, below the axes (constrained layout), where it covers nothing drawn."""
+def _entries(ax) -> tuple[list, list]:
+    """``ax``'s legend handles and labels, one per label (a geometry of many parts is drawn once per part)."""
     handles, labels = ax.get_legend_handles_labels()
     unique = dict(zip(labels, handles))
-    fig.legend(unique.values(), unique.keys(), loc="outside lower center", **style)
+    return list(unique.values()), list(unique.keys())
+
+
+def _legend_below(fig, ax, **style) -> None:
+    """The legend below the axes (constrained layout), where it covers nothing drawn."""
+    fig.legend(*_entries(ax), loc="outside lower center", **style)
 
 
 def _finish_face(fig, ax, section, title: str, facts: list[str]):
@@ -286,9 +291,8 @@ def figure_face_view(coverage, title: str, reach=None) -> Figure:
 
 def figure_plan_face(areas, title: str, path: np.ndarray, stops: np.ndarray) -> Figure:
     """Face view (:mod:`.face`, mm) of a plan (:class:`~roadheader.planning.plan.PlanAreas`): what its run
-    cuts, the achievable
-    area it leaves (red), what is out of reach without over-cut (purple), any over-cut (orange), and O3's
-    path with its stops."""
+    cuts, the achievable area it leaves (red), what is out of reach without over-cut (purple), any over-cut
+    (orange), and O3's path with its stops."""
     fig, ax = _face_axes()
     _fill(ax, areas.cut, facecolor="#cfe3f5", edgecolor="#4a86c5", lw=0.8, label="cut by the plan")
     _fill(ax, areas.remainder, facecolor="#7b3fa0", edgecolor="#7b3fa0", lw=0.5, label="out of reach without over-cut")
@@ -331,10 +335,7 @@ def figure_plan_motion(t: np.ndarray, actuators: dict[str, np.ndarray], o3: np.n
         axes[3].plot(t, v, lw=1.0, label=f"pick {name}")
     axes[3].set_ylabel("tip speed (mm/s)")
     for ax in axes:  # beside the panel, where it covers no curve
-        handles, labels = ax.get_legend_handles_labels()
-        unique = dict(zip(labels, handles))
-        ax.legend(unique.values(), unique.keys(), fontsize="x-small", loc="upper left", bbox_to_anchor=(1.01, 1),
-                  borderaxespad=0)
+        ax.legend(*_entries(ax), fontsize="x-small", loc="upper left", bbox_to_anchor=(1.01, 1), borderaxespad=0)
     return _finish(fig, axes[:, None], title)
 
 

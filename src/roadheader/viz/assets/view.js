@@ -135,15 +135,18 @@ function place(el, gd, x, y) {
   el.style.left = (px - 5) + "px"; el.style.top = (b.top + window.scrollY + ya._offset + ya.l2p(y) - 5) + "px";
 }
 
-// project a model point (x, y, z) to page coordinates with plotly's camera
-function screenXY(p) {
+// project a point in the plot's axes (X, Y, Z) to page coordinates with plotly's camera
+function plotScreenXY(p) {
   const sc = g3._fullLayout.scene._scene, cp = sc.glplot.cameraParams, ds = sc.dataScale;
   const mul = (m, v) => [0, 1, 2, 3].map(r => m[r] * v[0] + m[4 + r] * v[1] + m[8 + r] * v[2] + m[12 + r] * v[3]);
-  const q = mul(cp.projection, mul(cp.view, mul(cp.model, [p[OX] * ds[0], p[OY] * ds[1], p[OZ] * ds[2], 1])));
+  const q = mul(cp.projection, mul(cp.view, mul(cp.model, [p[0] * ds[0], p[1] * ds[1], p[2] * ds[2], 1])));
   const b = sc.container.getBoundingClientRect();
   return [b.left + window.scrollX + (q[0] / q[3] + 1) / 2 * b.width, b.top + window.scrollY + (1 - q[1] / q[3]) / 2 * b.height];
 }
+const screenXY = p => plotScreenXY([p[OX], p[OY], p[OZ]]);   // a model point (x, y, z)
 view.pickScreenXY = j => screenXY(pick(view.frame, j));
+// the eight corners of the 3-D axes' box on the page
+view.boxCorners = () => [0, 1, 2, 3, 4, 5, 6, 7].map(k => plotScreenXY([R[0][k & 1], R[1][(k >> 1) & 1], R[2][k >> 2]]));
 g3.addEventListener("mousemove", ev => {
   let best = -1, dist = D.hover_px;
   for (let j = 0; j < P; j++) { const [x, y] = view.pickScreenXY(j);
