@@ -112,7 +112,8 @@ class Dynamics:
         object.__setattr__(self, "lift_cylinders", checks.integer(self.lift_cylinders, "lift_cylinders", lo=1, hi=64))
         for k in ("cylinder_bore", "cylinder_rod"):
             if getattr(self, k) is not None:
-                object.__setattr__(self, k, checks.real(getattr(self, k), k, unit="mm", lo=0.0, lo_open=True, hi=MAX_LENGTH))
+                object.__setattr__(self, k, checks.real(getattr(self, k), k, unit="mm", lo=0.0, lo_open=True,
+                                                        hi=MAX_LENGTH))
         if self.cylinder_rod is not None and self.cylinder_bore is None:
             raise InputError("cylinder_rod is given without cylinder_bore; give the bore too", key="cylinder_rod")
         if self.cylinder_rod is not None and self.cylinder_rod >= self.cylinder_bore:

@@ -89,7 +89,8 @@ class Geometry:
         put = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 -- frozen: fields are set once, here
         for k in ("l_Z", "l_J"):
             put(k, checks.real(getattr(self, k), k, unit="mm", lo=0.0, lo_open=True, hi=MAX_LENGTH))
-        put("pinion_radius", checks.real(self.pinion_radius, "pinion_radius", unit="mm", lo=MIN_DIVISOR_LENGTH, hi=MAX_LENGTH))
+        put("pinion_radius", checks.real(self.pinion_radius, "pinion_radius", unit="mm", lo=MIN_DIVISOR_LENGTH,
+                                         hi=MAX_LENGTH))
         put("theta2_guess", checks.real(self.theta2_guess, "theta2_guess", unit="rad", lo=-MAX_ANGLE, hi=MAX_ANGLE))
         for k in ("r2", "r3", "r4"):
             v = checks.vector(getattr(self, k), k)

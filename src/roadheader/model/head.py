@@ -129,7 +129,8 @@ class CuttingHead:
             raise InputError("lead must be non-zero (mm per turn; its sign is the hand of the helix)", key="lead")
         for k in ("phase", "tilt", "skew"):
             put(k, checks.real(getattr(self, k), k, unit="rad", lo=-MAX_ANGLE, hi=MAX_ANGLE))
-        put("tip_angle", checks.real(self.tip_angle, "tip_angle", unit="rad", lo=0.0, hi=np.pi, lo_open=True, hi_open=True))
+        put("tip_angle", checks.real(self.tip_angle, "tip_angle", unit="rad", lo=0.0, hi=np.pi, lo_open=True,
+                                     hi_open=True))
         put("mirror", bool(self.mirror))
         sections = tuple(self.sections)
         if not sections or not all(isinstance(s, ProfileSection) for s in sections):
@@ -151,7 +152,8 @@ class CuttingHead:
     def from_helix_angle(cls, helix_angle: float, sections, axial=None, **kw) -> CuttingHead:
         """The head whose lines make ``helix_angle`` (rad, ``0 < |beta| < pi/2``) with the plane of rotation
         at the largest tip radius R: ``lead = 2 pi R tan beta``."""
-        beta = checks.real(helix_angle, "helix_angle", unit="rad", lo=-np.pi / 2, hi=np.pi / 2, lo_open=True, hi_open=True)
+        beta = checks.real(helix_angle, "helix_angle", unit="rad", lo=-np.pi / 2, hi=np.pi / 2, lo_open=True,
+                           hi_open=True)
         if beta == 0:
             raise InputError("helix_angle must satisfy 0 < |beta| < pi/2 rad", key="helix_angle")
         probe = cls(1, 1, 1.0, tuple(sections), axial)

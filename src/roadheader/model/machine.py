@@ -44,7 +44,8 @@ class Limits:
             if v is None:
                 continue
             bound = MAX_ANGLE if k == "theta1" else MAX_LENGTH
-            lo, hi = (checks.real(x, f"limits.{k}", unit="rad" if k == "theta1" else "mm", lo=-bound, hi=bound) for x in checks.vector(v, k, 2))
+            unit = "rad" if k == "theta1" else "mm"
+            lo, hi = (checks.real(x, f"limits.{k}", unit=unit, lo=-bound, hi=bound) for x in checks.vector(v, k, 2))
             if not lo < hi:
                 raise InputError(f"limits.{k} = [{lo}, {hi}] must be [min, max] with min < max", key=k)
             object.__setattr__(self, k, (lo, hi))

@@ -24,7 +24,8 @@ class RateLimits:
     accel: float
 
     def __post_init__(self):
-        object.__setattr__(self, "rate", checks.real(self.rate, "rate", unit="mm/s", lo=0.0, lo_open=True, hi=MAX_LINEAR_RATE))
+        object.__setattr__(self, "rate", checks.real(self.rate, "rate", unit="mm/s", lo=0.0, lo_open=True,
+                                                     hi=MAX_LINEAR_RATE))
         object.__setattr__(self, "accel", checks.real(self.accel, "accel", unit="mm/s^2", lo=0.0, lo_open=True,
                                                       hi=MAX_LINEAR_ACCEL))
 
@@ -62,7 +63,8 @@ class PlanOptions:
         checks.choice(self.start, "start", ("floor", "roof"))
         if self.l_S is not None:
             put("l_S", checks.real(self.l_S, "l_S", unit="mm", lo=-MAX_LENGTH, hi=MAX_LENGTH))
-        put("overcut_tolerance", checks.real(self.overcut_tolerance, "overcut_tolerance", unit="mm", lo=0.0, hi=MAX_LENGTH))
+        put("overcut_tolerance", checks.real(self.overcut_tolerance, "overcut_tolerance", unit="mm", lo=0.0,
+                                             hi=MAX_LENGTH))
         put("standoff", checks.real(self.standoff, "standoff", unit="mm", lo=0.0, lo_open=True, hi=MAX_LENGTH))
         if not isinstance(self.finish, bool):
             raise InputError(f"finish must be true or false, got {self.finish!r}", key="finish")

@@ -53,9 +53,11 @@ class Section:
             raise InputError(f"outline must be a shapely Polygon, got {type(self.outline).__name__}", key="outline")
         object.__setattr__(self, "outline", polygon(np.asarray(self.outline.exterior.coords)[:-1]))
         if self.floor is not None:
-            object.__setattr__(self, "floor", checks.real(self.floor, "floor", unit="mm", lo=-MAX_LENGTH, hi=MAX_LENGTH))
+            object.__setattr__(self, "floor", checks.real(self.floor, "floor", unit="mm", lo=-MAX_LENGTH,
+                                                          hi=MAX_LENGTH))
         object.__setattr__(self, "centre", checks.real(self.centre, "centre", unit="mm", lo=-MAX_LENGTH, hi=MAX_LENGTH))
-        object.__setattr__(self, "heading", checks.real(self.heading, "heading", unit="rad", lo=-MAX_ANGLE, hi=MAX_ANGLE))
+        object.__setattr__(self, "heading", checks.real(self.heading, "heading", unit="rad", lo=-MAX_ANGLE,
+                                                        hi=MAX_ANGLE))
         if self.plan is not None and not isinstance(self.plan, PlanOptions):
             raise InputError(f"plan must be PlanOptions or None, got {type(self.plan).__name__}", key="plan")
 
