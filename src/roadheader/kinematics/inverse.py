@@ -43,11 +43,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import checks
-from ..errors import InputError, RowError, SingularPoseError, flag_rows, settle
+from ..errors import InputError, RowError, SingularPoseError, flag_rows, fmt, settle
 from ..model.bounds import MAX_ANGLE, MAX_LENGTH, MAX_LINEAR_ACCEL, MAX_LINEAR_RATE
 from ..model.machine import Machine
 from ..model.rotations import Rz, apply, wrap_angle
-from ..model.values import frozen, show_vector
+from ..model.values import frozen
 from .chain import head_points
 from .forward import ERRORS
 from .loop import cylinder_length, loop_derivatives, theta2_closed_form
@@ -77,10 +77,10 @@ class Point:
             raise InputError(f"point.name must be a string, got {type(self.name).__name__}", key="point")
         r1 = checks.vector(self.r1, "point.r1")
         if not (np.abs(r1) <= MAX_LENGTH).all():
-            raise InputError(f"point.r1 = {show_vector(r1)} mm: give finite components within {MAX_LENGTH:g} mm "
+            raise InputError(f"point.r1 = {fmt(r1)} mm: give finite components within {MAX_LENGTH:g} mm "
                              "(head frame)", key="point")
         object.__setattr__(self, "r1", frozen(r1))
-        object.__setattr__(self, "theta3", checks.real(self.theta3, "point.theta3", lo=-MAX_ANGLE, hi=MAX_ANGLE))
+        object.__setattr__(self, "theta3", checks.real(self.theta3, "point.theta3", unit="rad", lo=-MAX_ANGLE, hi=MAX_ANGLE))
 
     def offset(self, machine: Machine) -> np.ndarray:
         """``c = r2 + R3 r1``: the point from O7 in the boom frame, mm."""
@@ -103,7 +103,7 @@ def _point(point) -> Point:
 
 def pick_point(machine: Machine, name: str, theta3: float = 0.0) -> Point:
     """The named pick at head angle ``theta3``; :class:`InputError` naming the valid picks if unknown."""
-    theta3 = checks.real(theta3, "theta3", lo=-MAX_ANGLE, hi=MAX_ANGLE)
+    theta3 = checks.real(theta3, "theta3", unit="rad", lo=-MAX_ANGLE, hi=MAX_ANGLE)
     if name not in machine.pick_names:
         shown = ", ".join(machine.pick_names[:10]) + (" ..." if machine.n_picks > 10 else "")
         raise InputError(f"no pick named {name!r}; the machine's picks are {shown}")
@@ -200,7 +200,7 @@ def inverse(machine: Machine, targets, velocities=None, accelerations=None, *, p
     issues: list = []
     finite = np.isfinite(p).all(axis=1)
     flag_rows(~finite, lambda i: UnreachableTargetError(
-        f"target {_fmt(given[i])} mm has a NaN, infinite or out-of-bounds coordinate (|x| <= {MAX_LENGTH:g} mm)",
+        f"target {fmt(given[i])} mm has a NaN, infinite or out-of-bounds coordinate (|x| <= {MAX_LENGTH:g} mm)",
         index=i, actuator=None, nearest=None), issues)
     for name, arr, bound, unit in (("velocity", v, MAX_LINEAR_RATE, "mm/s"),
                                    ("acceleration", a, MAX_LINEAR_ACCEL, "mm/s^2")):
@@ -209,11 +209,11 @@ def inverse(machine: Machine, targets, velocities=None, accelerations=None, *, p
                 f"target {name} has an empty, NaN, infinite or out-of-bounds component (|x| <= {bound:g} {unit})",
                 index=i, actuator=None, nearest=None), issues)
     flag_rows(geometric & finite, lambda i: UnreachableTargetError(
-        f"target {_fmt(p[i])} mm is out of the boom's reach: no slew and sleeve stroke put {point.name} there",
+        f"target {fmt(p[i])} mm is out of the boom's reach: no slew and sleeve stroke put {point.name} there",
         index=i, actuator="l_S", nearest=None), issues)
     on_branch = _on_branch(g, l_Y, theta2)
     flag_rows(~on_branch & ~geometric & np.isfinite(l_Y), lambda i: UnreachableTargetError(
-        f"target {_fmt(p[i])} mm needs theta2 = {theta2[i]:.6g} rad, on the other assembly mode of the lift "
+        f"target {fmt(p[i])} mm needs theta2 = {theta2[i]:.6g} rad, on the other assembly mode of the lift "
         f"cylinder (the machine's branch is set by theta2_guess = {g.theta2_guess:g} rad)",
         index=i, actuator="l_Y", nearest=None), issues)
     H = theta1 * g.pinion_radius
@@ -228,7 +228,7 @@ def inverse(machine: Machine, targets, velocities=None, accelerations=None, *, p
             machine, point, i, p[i], key, x[i], interval, unit, theta1[i], theta2[i], l_S[i]), issues)
     Jj, Ja, cond = _jacobian(machine, point, theta1, theta2, l_S, l_Y)
     flag_rows(np.isfinite(l_Y) & ~(cond <= COND_SINGULAR), lambda i: SingularPoseError(
-        f"target {_fmt(p[i])} mm is at a singular pose: the actuator Jacobian's condition number is "
+        f"target {fmt(p[i])} mm is at a singular pose: the actuator Jacobian's condition number is "
         f"{cond[i]:.3g} (> {COND_SINGULAR:g}), so its rates are undetermined", index=i, ratio=0.0), issues)
     bad = settle(issues, errors, n)
     theta1, theta2, l_S, l_Y, H, cond = (np.where(bad, np.nan, x) for x in (theta1, theta2, l_S, l_Y, H, cond))
@@ -291,8 +291,8 @@ def _rates(machine: Machine, point: Point, theta1, theta2, l_S, l_Y, Jj, good, v
 def _limit_error(machine, point, i, target, key, value, interval, unit, theta1, theta2, l_S) -> UnreachableTargetError:
     nearest = _clamped_point(machine, point, theta1, theta2, l_S)
     return UnreachableTargetError(
-        f"target {_fmt(target)} mm needs {key} = {value:.6g} {unit}, outside limits.{key} = [{interval[0]:g}, "
-        f"{interval[1]:g}] {unit}; nearest reachable point {_fmt(nearest)} mm (actuators clamped to their limits)",
+        f"target {fmt(target)} mm needs {key} = {value:.6g} {unit}, outside limits.{key} = [{interval[0]:g}, "
+        f"{interval[1]:g}] {unit}; nearest reachable point {fmt(nearest)} mm (actuators clamped to their limits)",
         index=i, actuator=key, nearest=nearest)
 
 
@@ -309,10 +309,6 @@ def _clamped_point(machine: Machine, point: Point, theta1: float, theta2: float,
         theta2 = float(theta2_closed_form(g, [np.clip(l_Y, *lim.l_Y)])[0])
     return head_points(g, point.r1, theta1=np.array([theta1]), theta2=np.array([theta2]),
                        theta3=np.array([point.theta3]), l_S=np.array([l_S]))[0][0, 0]
-
-
-def _fmt(v) -> str:
-    return "[" + ", ".join(f"{x:.6g}" for x in v) + "]"
 
 
 def face_inverse(machine: Machine, u, v, l_S, heading: float = 0.0, point: Point | None = None):

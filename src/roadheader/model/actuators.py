@@ -47,7 +47,7 @@ class LiftCylinders:
         object.__setattr__(self, "count", checks.integer(self.count, "lift_cylinders", lo=1, hi=MAX_LIFT_CYLINDERS))
         for attr, key in (("bore", "cylinder_bore"), ("rod", "cylinder_rod")):
             if getattr(self, attr) is not None:
-                object.__setattr__(self, attr, checks.real(getattr(self, attr), key, lo=MIN_DIVISOR_LENGTH,
+                object.__setattr__(self, attr, checks.real(getattr(self, attr), key, unit="mm", lo=MIN_DIVISOR_LENGTH,
                                                            hi=MAX_LENGTH))
         if self.rod is not None and self.bore is None:
             raise InputError("cylinder_rod is given without cylinder_bore; give the bore too", key="cylinder_rod")

@@ -28,9 +28,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import checks
-from ..errors import InputError
+from ..errors import InputError, fmt
 from .bounds import MAX_GRAVITY, MAX_INERTIA, MAX_LENGTH, MAX_MASS
-from .values import frozen, show_vector as _vec, value_class
+from .values import frozen, value_class
 
 #: The bodies in the order of every per-body array (their indices: :data:`roadheader.kinematics.layout.BODIES`).
 BODY_NAMES = ("turntable", "boom", "sleeve", "head", "cylinder_barrel", "cylinder_rod")
@@ -59,10 +59,10 @@ class RigidBody:
     inertia: np.ndarray = field(default_factory=lambda: np.zeros(6))
 
     def __post_init__(self):
-        object.__setattr__(self, "mass", checks.real(self.mass, "mass", lo=0.0, hi=MAX_MASS))
+        object.__setattr__(self, "mass", checks.real(self.mass, "mass", unit="kg", lo=0.0, hi=MAX_MASS))
         com = checks.vector(self.com, "com")
         if np.abs(com).max() > MAX_LENGTH:
-            raise InputError(f"com = {_vec(com)} mm: a component exceeds {MAX_LENGTH:g} mm", key="com")
+            raise InputError(f"com = {fmt(com)} mm: a component exceeds {MAX_LENGTH:g} mm", key="com")
         entries = checks.vector(self.inertia, "inertia", 6)
         if np.abs(entries).max() > MAX_INERTIA:
             raise InputError(f"inertia: an entry exceeds {MAX_INERTIA:g} kg m^2", key="inertia")
@@ -70,10 +70,10 @@ class RigidBody:
             principal = np.linalg.eigvalsh(inertia_tensor(entries))
             scale = principal.max()
             if principal.min() <= INERTIA_RTOL * scale:
-                raise InputError(f"inertia {_vec(entries)} kg m^2 is not positive definite (principal moments "
+                raise InputError(f"inertia {fmt(entries)} kg m^2 is not positive definite (principal moments "
                                  f"{', '.join(f'{p:.6g}' for p in principal)}); a real body's are all > 0", key="inertia")
             if principal[2] > principal[0] + principal[1] + INERTIA_RTOL * scale:
-                raise InputError(f"inertia {_vec(entries)} kg m^2 breaks the triangle inequality: principal moments "
+                raise InputError(f"inertia {fmt(entries)} kg m^2 breaks the triangle inequality: principal moments "
                                  f"{', '.join(f'{p:.6g}' for p in principal)}, the largest exceeds the sum of the "
                                  "other two", key="inertia")
         object.__setattr__(self, "com", frozen(com))
@@ -104,7 +104,7 @@ class Dynamics:
         object.__setattr__(self, "bodies", bodies)
         g = checks.vector(self.gravity, "gravity")
         if np.abs(g).max() > MAX_GRAVITY:
-            raise InputError(f"gravity = {_vec(g)} m/s^2 is beyond any planet's "
+            raise InputError(f"gravity = {fmt(g)} m/s^2 is beyond any planet's "
                              f"(|g| <= {MAX_GRAVITY:g} m/s^2)", key="gravity")
         object.__setattr__(self, "gravity", frozen(g))
 

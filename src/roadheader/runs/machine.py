@@ -3,13 +3,14 @@ its picks as a table, its head as figures."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from dataclasses import dataclass
 
 from ..io.loaders import load_machine
+from ..errors import fmt
 from ..io.staging import Outputs
 from ..kinematics.loop import stroke_range
 from ..model.actuators import LiftCylinders
@@ -49,21 +50,17 @@ def machine_show_job(req: MachineShowRequest, out: Outputs, progress: Progress) 
 
 
 def _dynamics_lines(d: Dynamics, lift: LiftCylinders) -> list[str]:
-    lines = [f"dynamics: gravity {_vec(d.gravity)} m/s^2, {lift.count} lift cylinder(s)"
+    lines = [f"dynamics: gravity {fmt(d.gravity)} m/s^2, {lift.count} lift cylinder(s)"
              + (f", bore {lift.bore:g} mm" if lift.bore else "")
              + (f", rod {lift.rod:g} mm" if lift.rod else "")]
     for name, b in zip(BODY_NAMES, d.bodies):
         lines.append(f"  {name}: " + ("massless" if b is None else
-                                      f"{b.mass:g} kg, com {_vec(b.com)} mm, inertia {_vec(b.inertia)} kg m^2"))
+                                      f"{b.mass:g} kg, com {fmt(b.com)} mm, inertia {fmt(b.inertia)} kg m^2"))
     return lines
 
 
 #: machine show lists at most this many picks one by one.
 LIST_MAX_PICKS = 12
-
-
-def _vec(v) -> str:
-    return "[" + ", ".join(f"{x:g}" for x in v) + "]"
 
 
 def describe_machine(machine: Machine) -> str:
@@ -77,9 +74,9 @@ def describe_machine(machine: Machine) -> str:
         "geometry (mm; frames of MODEL.md: x forward, y up, z lateral)",
         f"  l_Z = {g.l_Z:g}    O1 -> O2 along turntable x",
         f"  l_J = {g.l_J:g}    O2 -> O6 along boom x",
-        f"  r2  = {_vec(g.r2)}    O3 (head centre) from O7, boom frame",
-        f"  r3  = {_vec(g.r3)}    O5 (cylinder rod hinge) from O2, boom frame",
-        f"  r4  = {_vec(g.r4)}    O4 (cylinder base hinge) from O1, turntable frame",
+        f"  r2  = {fmt(g.r2)}    O3 (head centre) from O7, boom frame",
+        f"  r3  = {fmt(g.r3)}    O5 (cylinder rod hinge) from O2, boom frame",
+        f"  r4  = {fmt(g.r4)}    O4 (cylinder base hinge) from O1, turntable frame",
         f"  pinion_radius rho = {g.pinion_radius:g}    theta1 = H / rho",
         "lift-cylinder loop",
         f"  reachable l_Y: [{rng['l_Y'][0]:.6f}, {rng['l_Y'][1]:.6f}] mm (both ends singular: cylinder in line with the boom pivot)",
@@ -105,7 +102,7 @@ def describe_machine(machine: Machine) -> str:
             f"radius {s.r0:g} -> {s.r1:g}" if s.shape == "cone" else
             f"radius {s.r0:g}" + (f", centre z = {s.center:g}" if s.shape == "sphere" else "")) for s in h.sections]
     listed = machine.pick_names[:LIST_MAX_PICKS]
-    lines += [f"  {name}: r1 = {_vec(r)}" for name, r in zip(listed, machine.r1)]
+    lines += [f"  {name}: r1 = {fmt(r)}" for name, r in zip(listed, machine.r1)]
     if machine.n_picks > LIST_MAX_PICKS:
         lines.append(f"  ... and {machine.n_picks - LIST_MAX_PICKS} more (--picks-csv FILE lists them all)")
     if machine.dynamics is not None:
