@@ -34,7 +34,6 @@ def sweep_cmd(study_spec: str, out_dir: Path, workers: int | None, scheduler: st
     Nothing is written into DIR until the cluster is up; a run interrupted after that resumes.  Needs the
     sweep extra: pip install 'roadheader[sweep]'.
     """
-    from ..io.loaders import load_study
     from ..runs.sweep import failure_warning, sweep_job, sweep_lines
     from ..sweeps.study import load_study
 

@@ -8,9 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
-
-from ..io.loaders import load_machine
 from ..errors import fmt
+from ..io.loaders import load_machine
 from ..io.staging import Outputs
 from ..kinematics.loop import stroke_range
 from ..model.actuators import LiftCylinders
