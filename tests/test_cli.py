@@ -435,3 +435,79 @@ def test_streamed_output_in_small_chunks_equals_one_chunk(capsys, tmp_path, monk
         import pyarrow.parquet as pq
         assert pq.read_table(a).equals(pq.read_table(b))
     assert (tmp_path / "one" / "pick_extremes.csv").read_bytes() == (tmp_path / "many" / "pick_extremes.csv").read_bytes()
+
+
+# ---------------------------------------------------------------- usage, arguments, machine show, fk on results
+
+def test_no_arguments_prints_the_help(capsys):
+    code, out, err = run(capsys)
+    assert code == 0 and out.startswith("Usage: roadheader") and "simulate" in out and err == ""
+
+
+def test_usage_messages_end_cleanly(capsys):
+    code, _, err = run(capsys, "simulate", "--format", "xlsx")
+    assert_clean_error(code, err, "'xlsx' is not one of 'csv', 'parquet' (see 'roadheader simulate --help')")
+    assert ".;" not in err and ". (see" not in err
+
+
+def test_control_characters_in_an_argument_stay_on_one_line(capsys):
+    code, _, err = run(capsys, "simulate", "--machine", "bad\rname\nhere")
+    assert_clean_error(code, err, "bad\\rname\\nhere")
+
+
+def test_ctrl_c_while_importing_is_one_line():
+    code = ("import builtins; real = builtins.__import__\n"
+            "def imp(name, *a, **k):\n"
+            "    if name == 'numba': raise KeyboardInterrupt\n"
+            "    return real(name, *a, **k)\n"
+            "builtins.__import__ = imp\n"
+            "from roadheader.cli import main; main(['machine', 'show'])\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert proc.returncode == 130 and proc.stderr == "error: interrupted\n"
+
+
+def test_simulate_says_when_threads_exceed_the_cores(capsys, tmp_path):
+    import os
+
+    code, out, err = run(capsys, "simulate", "--out", str(tmp_path), "--no-figures", "--threads", "64")
+    used = min(os.cpu_count(), 64)
+    assert code == 0 and f"{used} thread(s)" in out and "--threads 64" in err
+
+
+@pytest.mark.parametrize("dt, message", [("1e-9", "gives 4e+10 states"), ("5e-324", "states; at most"),
+                                         ("1e308", "longer than duration"), ("nan", "must be a finite number")])
+def test_simulate_refuses_absurd_time_steps(capsys, tmp_path, dt, message):
+    code, _, err = run(capsys, "simulate", "--dt", dt, "--out", str(tmp_path / "o"))
+    assert_clean_error(code, err, message)
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("column, value", [("H_dot", "1e155"), ("omega3", "-1e308"), ("l_S_ddot", "1e200")])
+def test_fk_huge_rates_are_row_errors_not_infinite_results(capsys, tmp_path, column, value):
+    code, err, _ = fk_error(capsys, tmp_path, f"H,l_Y,l_S,{column}\n0,2100,1538,{value}\n")
+    assert_clean_error(code, err, "row 1 (line 2)", f"{column} = ", "beyond any machine's")
+
+
+def test_fk_on_a_results_file_says_how_to_feed_it_back(capsys, tmp_path):
+    run(capsys, "simulate", "--out", str(tmp_path / "s"), "--no-figures")
+    results = tmp_path / "s" / "results.csv"
+    code, err, _ = fk_error(capsys, tmp_path, results.read_text())
+    assert_clean_error(code, err, "results file of simulate or fk", "--from-results")
+    again = tmp_path / "again.csv"
+    assert run(capsys, "fk", "-m", "paper-2016", "--states", str(results), "--from-results", "--out", str(again))[0] == 0
+    assert again.read_text() == results.read_text()
+
+
+def test_machine_show_gives_theta4_its_range(capsys):
+    code, out, _ = run(capsys, "machine", "show", "transverse-72")
+    assert code == 0 and "theta4 over it: -1.5039 .. 13.7216 deg" in out
+
+
+def test_failing_machine_show_writes_neither_output(capsys, tmp_path):
+    picks = tmp_path / "p.csv"
+    picks.write_text("old\n")
+    blocker = tmp_path / "figures"
+    blocker.write_text("a file where the directory should go")
+    code, _, err = run(capsys, "machine", "show", "transverse-72", "--picks-csv", str(picks), "--figures", str(blocker))
+    assert_clean_error(code, err, "not a directory")
+    assert picks.read_text() == "old\n" and not [p for p in tmp_path.iterdir() if p.name.startswith(".")]

@@ -154,3 +154,68 @@ def test_rate_ik_against_finite_differences_on_random_geometries(data):
     scale = 1e-9 * (1 + np.abs([getattr(ik0, q + d)[0] for q in ("H", "l_Y", "l_S") for d in ("_dot", "_ddot")]))
     floor = 1e-6  # float64 second differences of strokes of ~1e3 mm at h = 0.02 s
     assert np.all(errs[1] <= errs[0] / 3 + floor + scale), errs
+
+
+# ---------------------------------------------------------------- the branch, the condition number, bad targets
+
+def test_ik_condition_number_without_velocities():
+    res = rh.inverse(LIMITED, [[4300.0, 1800.0, -900.0]])
+    assert np.isfinite(res.cond).all() and res.cond[0] > 1
+
+
+def test_face_inverse_keeps_to_the_branch():
+    m = PAPER.replace(geometry=PAPER.geometry.replace(theta2_guess=3.0))  # the other assembly mode
+    theta1, theta2, l_Y = face_inverse(m, [0.0], [1500.0], [1600.0])
+    assert np.isnan(theta2).all() and np.isnan(l_Y).all()
+    theta1, theta2, l_Y = face_inverse(PAPER, [0.0], [1500.0], [1600.0])
+    assert np.isfinite(theta2).all()
+
+
+def test_ik_singular_jacobian_is_a_row_error():
+    from roadheader.kinematics.inverse import Point
+
+    lo, hi = rh.reachable_interval(PAPER.geometry)
+    state = {"H": [0.0], "l_Y": [hi], "l_S": [1600.0]}
+    o3 = rh.forward(o3_machine(PAPER), state, errors="nan").picks.position[0]
+    with pytest.raises(rh.SingularPoseError, match="singular pose"):
+        rh.inverse(PAPER, o3, [[1.0, 0.0, 0.0]], point=Point(np.zeros(3)))
+
+
+def test_ik_command_keep_going_rows_are_nan_in_every_column(capsys, tmp_path):
+    from test_cli import read, run, write_states
+
+    targets = write_states(tmp_path, "x,y,z,vx,vy,vz\n4300,1800,-900,1,2,3\n9000,0,0,1,2,3\n4300,1800,-900,,2,3\n",
+                           name="t.csv")
+    out = tmp_path / "o.csv"
+    code, _, err = run(capsys, "ik", "-m", "transverse-72", "--targets", str(targets), "--out", str(out), "--keep-going")
+    assert code == 0 and "2 of 3 targets" in err
+    header, rows = read(out)
+    for k in ("H", "H_dot", "l_Y_dot", "l_S_ddot", "cond"):
+        col = [r[header.index(k)] for r in rows]
+        assert col[0] != "nan" and col[1] == "nan" and col[2] == "nan", k
+
+
+def test_ik_command_refuses_huge_target_rates_and_empty_target_cells(capsys, tmp_path):
+    from test_cli import assert_clean_error, run, write_states
+
+    for text in ("x,y,z,vx,vy,vz\n4300,1800,-900,0,Infinity,0\n", "x,y,z\n4300,,-900\n"):
+        targets = write_states(tmp_path, text, name="t.csv")
+        code, _, err = run(capsys, "ik", "-m", "transverse-72", "--targets", str(targets), "--out", str(tmp_path / "o.csv"))
+        assert_clean_error(code, err, "row 1 (line 2)")
+        assert not (tmp_path / "o.csv").exists()
+
+
+def test_ik_command_refuses_partial_target_triples(capsys, tmp_path):
+    from test_cli import assert_clean_error, run, write_states
+
+    targets = write_states(tmp_path, "x,y,z,ax,ay\n4300,1800,-900,0,0\n", name="t.csv")
+    code, _, err = run(capsys, "ik", "-m", "transverse-72", "--targets", str(targets), "--out", str(tmp_path / "o.csv"))
+    assert_clean_error(code, err, "columns ax, ay given without az")
+
+
+def test_ik_command_output_path_with_a_trailing_slash_is_an_error(capsys, tmp_path):
+    from test_cli import run, write_states
+
+    targets = write_states(tmp_path, "x,y,z\n4300,1800,-900\n", name="t.csv")
+    code, _, err = run(capsys, "ik", "-m", "transverse-72", "--targets", str(targets), "--out", str(tmp_path) + "/sub/")
+    assert code == 2 and err.startswith("error: ")

@@ -109,3 +109,22 @@ def test_kernel_at_the_stroke_ends_and_across_the_branch(m):
     cols = {"l_Y": l_Y_at(m, np.array([-x, x, 0.0])), "l_Y_dot": 1.0, "l_S": 10.0, "theta1": 0.5}
     ratio = np.sqrt(1 - x**2)
     assert_same(rh.forward(m, cols), rh.forward(m, cols, backend="numpy"), rtol_rates=1e-13 / ratio**2)
+
+
+def test_numba_without_a_writable_cache_compiles_without_it(monkeypatch):
+    import numba
+
+    from roadheader import compiled
+
+    calls = []
+    real = numba.njit
+
+    def njit(*args, cache=False, **kw):
+        calls.append(cache)
+        if cache:
+            raise RuntimeError("cannot cache function 'f': no locator available for file '/ro/kernel.py'")
+        return real(*args, **kw)
+
+    monkeypatch.setattr(numba, "njit", njit)
+    f = compiled.jit()(lambda x: x + 1)
+    assert calls == [True, False] and f(1) == 2

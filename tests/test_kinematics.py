@@ -143,3 +143,56 @@ def test_simulation_error_names_the_time():
     with pytest.raises(rh.LimitError) as info:
         rh.simulate(tight, s)
     assert "at t = " in str(info.value) and info.value.index > 0
+
+
+# ---------------------------------------------------------------- out= buffers, l_Y = 0, concurrent calls
+
+@pytest.mark.parametrize("make, what", [
+    (lambda n, p: rh.PickMotion(*(np.empty((2, p, 3)) for _ in range(3))), "shape (1000, 1, 3)"),
+    (lambda n, p: rh.PickMotion(*(np.empty((n, p, 3), dtype=np.float32) for _ in range(3))), "float32"),
+    (lambda n, p: rh.PickMotion(*(np.empty((n, p, 3), order="F") for _ in range(3))), "C-contiguous"),
+    (lambda n, p: (np.empty((n, p, 3)),) * 3, "PickMotion"),
+])
+def test_forward_checks_its_out_buffers(make, what):
+    n = 1000
+    states = {"H": np.zeros(n), "l_Y": np.full(n, 2100.0), "l_S": np.full(n, 1538.0)}
+    with pytest.raises(rh.InputError, match="out") as info:
+        rh.forward(PAPER, states, out=make(n, PAPER.n_picks))
+    assert what in str(info.value) or what == "C-contiguous"
+    good = rh.PickMotion(*(np.empty((n, 1, 3)) for _ in range(3)))
+    assert rh.forward(PAPER, states, out=good).picks.position is good.position
+
+
+def test_forward_l_Y_zero_is_unreachable_in_the_kernel():
+    for l_Y in (0.0, -0.0):
+        with pytest.raises(rh.UnreachableError):
+            rh.forward(PAPER, {"H": [0.0], "l_Y": [l_Y], "l_S": [1538.0], "l_Y_dot": [1.0]})
+
+
+def test_two_threads_calling_forward_at_once_get_the_sequential_results():
+    """Concurrent calls (as Dask's threads make them) give the results of sequential ones."""
+    import threading
+
+    t72 = rh.load_machine("transverse-72")
+    n = 4000
+    t = np.linspace(0, 40, n)
+    states = [{"H": 20 * t + k, "l_Y": 2100 + 3 * t, "l_S": np.full(n, 1600.0), "theta3": 2.1 * t,
+               "omega3": np.full(n, 2.1), "H_dot": np.full(n, 30.0)} for k in range(2)]
+    expected = [rh.forward(t72, s).picks.acceleration for s in states]
+    results, errors = [None, None], []
+
+    def work(k):
+        try:
+            for _ in range(5):
+                results[k] = rh.forward(t72, states[k], threads=2).picks.acceleration
+        except Exception as exc:  # noqa: BLE001 -- reported below
+            errors.append(exc)
+
+    threads = [threading.Thread(target=work, args=(k,)) for k in range(2)]
+    for th in threads:
+        th.start()
+    for th in threads:
+        th.join()
+    assert not errors
+    for k in range(2):
+        np.testing.assert_array_equal(results[k], expected[k])

@@ -152,3 +152,12 @@ def test_unknown_solver():
 def test_extending_the_cylinder_raises_the_boom_on_the_paper_machine():
     lp = solve_loop(PAPER.geometry, np.linspace(2096, 2296, 11), 1.0)
     assert np.all(np.diff(lp.theta2) > 0) and np.all(lp.omega2 > 0)
+
+
+@pytest.mark.parametrize("end", [0, 1])
+@pytest.mark.parametrize("solver", ["closed-form", "newton"])
+@pytest.mark.parametrize("backend", ["compiled", "numpy"])
+def test_forward_reports_the_singular_ends_with_every_solver_and_backend(end, solver, backend):
+    l_Y = rh.reachable_interval(PAPER.geometry)[end]
+    with pytest.raises(rh.SingularPoseError):
+        rh.forward(PAPER, {"H": 0.0, "l_Y": [l_Y], "l_Y_dot": 1.0, "l_S": 1538.0}, solver=solver, backend=backend)

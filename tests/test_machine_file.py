@@ -79,3 +79,38 @@ def test_unreadable_file(tmp_path):
     path.write_bytes(b"\xff\xfe\x00bad")
     with pytest.raises(rh.InputError, match="cannot read"):
         rh.load_machine(path)
+
+
+# ---------------------------------------------------------------- typos, nesting, huge and tiny values
+
+@pytest.mark.parametrize("old, new, message", [
+    ("l_J = 696.0", "l_j = 696.0", "geometry.l_j: unknown key; did you mean 'l_J'?"),
+    ("[geometry]", "[geometri]", "geometri: unknown key; did you mean 'geometry'?"),
+])
+def test_a_typo_names_the_unknown_key_and_the_nearest(tmp_path, old, new, message):
+    path = write(tmp_path, MACHINE.replace(old, new))
+    with pytest.raises(rh.InputError, match=message.replace("?", r"\?")):
+        rh.load_machine(path)
+
+
+def test_deeply_nested_toml_is_an_input_error(tmp_path):
+    path = write(tmp_path, "a = " + "[" * 5000 + "]" * 5000 + "\n")
+    with pytest.raises(rh.InputError, match="nested too deeply|not valid TOML"):
+        rh.load_machine(path)
+
+
+@pytest.mark.parametrize("old, new, key", [
+    ("l_Z = 1270.0", "l_Z = 1e300", "geometry.l_Z"),
+    ("r2 = [1360.0, 165.0, 0.0]", "r2 = [1e302, 165.0, 0.0]", "geometry.r2"),
+    ("r1 = [79.0, 591.0, 515.0]", "r1 = [1e300, 591.0, 515.0]", "picks"),
+])
+def test_huge_geometry_is_an_error_naming_its_key(tmp_path, old, new, key):
+    path = write(tmp_path, MACHINE.replace(old, new))
+    with pytest.raises(rh.InputError, match=key):
+        rh.load_machine(path)
+
+
+def test_a_tiny_pick_axis_is_taken_as_a_direction(tmp_path):
+    path = write(tmp_path, MACHINE.replace("r1 = [79.0, 591.0, 515.0]",
+                                           "r1 = [79.0, 591.0, 515.0]\naxis = [0.0, 1e-200, 0.0]"))
+    np.testing.assert_array_equal(rh.load_machine(path).axes[0], [0.0, 1.0, 0.0])

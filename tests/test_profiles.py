@@ -142,3 +142,11 @@ def test_scenario_file_theta3_defaults_to_hold_at_zero(tmp_path):
     assert s.slew == "theta1" and s.time_grid().tolist() == [0.0, 0.5, 1.0, 1.5, 2.0]
     act = actuator_states(s, s.time_grid())
     assert np.all(act["theta3"] == 0) and act["l_S"][-1] == pytest.approx(1638.0)
+
+
+def test_a_typo_in_a_scenario_actuator_table_is_named(tmp_path):
+    path = tmp_path / "s.toml"
+    path.write_text('name = "s"\nduration = 1.0\ndt = 0.1\n[actuators.H]\nprofile = "hold"\nvalue = 0.0\n'
+                    '[actuators.l_Y]\nprofile = "hold"\nvalue = 2100.0\n[actuators.l_s]\nprofile = "hold"\nvalue = 1.0\n')
+    with pytest.raises(rh.InputError, match=r"actuators.l_s: unknown key; did you mean 'l_S'\?"):
+        rh.load_scenario(path)

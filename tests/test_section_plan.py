@@ -280,3 +280,16 @@ def test_overcut_tolerance_lets_the_head_cross_by_that_much():
     assert -20.0 <= c.min() < -10.0
 
 
+@pytest.mark.parametrize("plan, message", [({"dt": 5e-301}, "plan.dt: dt = 5e-301 is outside [0.0001"),
+                                           ({"sample": 1e-9}, "plan.sample: sample = 1e-09 is outside [0.001")])
+def test_absurd_plan_steps_are_refused_naming_the_key(plan, message):
+    with pytest.raises(rh.InputError, match=message.replace("[", r"\[").replace(".", r"\.")):
+        section_from_file_data({"name": "s", "profile": {"shape": "rectangle", "width": 4500.0, "height": 3500.0},
+                                "plan": plan}, "s.toml")
+
+
+def test_a_latin1_polygon_file_cannot_be_read(tmp_path):
+    (tmp_path / "o.csv").write_bytes("u,v\n0,0\n1000,0\n0,1000\n# caf\xe9\n".encode("latin-1"))
+    (tmp_path / "s.toml").write_text('name = "p"\n[profile]\nshape = "polygon"\nfile = "o.csv"\n')
+    with pytest.raises(rh.InputError, match="cannot read"):
+        rh.load_section(tmp_path / "s.toml")
