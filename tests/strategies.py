@@ -1,4 +1,7 @@
-"""Hypothesis strategies: random assemblable machines (either branch) and random states with non-zero rates."""
+"""Hypothesis strategies: random assemblable machines (either branch) and random states with non-zero rates.
+
+How many examples a test draws is the Hypothesis profile's (tests/conftest.py): HYPOTHESIS_PROFILE=deep hunts
+longer, CI=true draws the same examples every run."""
 
 from __future__ import annotations
 

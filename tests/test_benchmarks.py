@@ -17,6 +17,7 @@ def test_every_benchmark_is_here():
             "bench_view.py", "bench_plan.py", "fd_errors.py"} <= set(SCRIPTS)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("script", SCRIPTS)
 def test_benchmark_runs_in_short_mode(script):
     if script == "bench_view.py" and shutil.which("chromium") is None and not Path("/usr/bin/chromium").exists():

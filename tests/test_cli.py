@@ -381,6 +381,7 @@ def test_ik_unreachable_target(capsys, tmp_path):
     assert_clean_error(code, err, "missing required column(s) z")
 
 
+@pytest.mark.slow
 def test_coverage_and_plan_commands(capsys, tmp_path):
     code, out, err = run(capsys, "coverage", "-m", "transverse-72", "--section", "rect-4.5x3.5", "--out", str(tmp_path / "c"))
     assert code == 0, err

@@ -40,6 +40,7 @@ def columns(path):
     return {k: np.array([float(r[i]) if r[i] else np.nan for r in rows]) for i, k in enumerate(header) if k != "pick"}
 
 
+@pytest.mark.slow
 def test_loads_files_and_summary(capsys, tmp_path, short_cycle):
     out = tmp_path / "out"
     code, text, err = run(capsys, "loads", "-m", MACHINE, "-s", str(short_cycle), "-r", "sandstone-60", "-o", str(out))
@@ -191,6 +192,7 @@ def test_bad_mass_properties(capsys, tmp_path, extra, parts):
     assert_clean_error(code, err, "m.toml", *parts)
 
 
+@pytest.mark.slow
 def test_simulate_with_rock_and_dynamics(capsys, tmp_path, short_cycle):
     out = tmp_path / "out"
     code, text, err = run(capsys, "simulate", "-m", MACHINE, "-s", str(short_cycle), "--rock", "sandstone-60",

@@ -39,6 +39,7 @@ def test_a_full_disk_names_the_file(tmp_path):
     assert not [p for p in tmp_path.iterdir() if p.name.endswith(".partial")]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sig, status", [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
 def test_a_signal_mid_run_leaves_nothing(tmp_path, sig, status):
     """The signal is sent once the run writes rows (a 40 s run at dt = 0.001 s), however long the start-up

@@ -40,6 +40,7 @@ def test_python_examples(tmp_path, monkeypatch):
         exec(compile(code, "README.md", "exec"), {})
 
 
+@pytest.mark.slow
 def test_shell_examples_in_order(tmp_path):
     for line in commands():
         argv = shlex.split(line)

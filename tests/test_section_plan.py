@@ -216,7 +216,9 @@ SECTIONS = {
 }
 
 
-@pytest.fixture(scope="module", params=sorted(SECTIONS))
+#: The quick loop plans the preset rectangle only; the other sections are slow (a plan takes seconds).
+@pytest.fixture(scope="module", params=[k if k == "rect-4.5x3.5" else pytest.param(k, marks=pytest.mark.slow)
+                                        for k in sorted(SECTIONS)])
 def planned(request):
     p = plan_section(LIMITED, SECTIONS[request.param])
     return p, plan_areas(LIMITED, p)
@@ -248,6 +250,7 @@ def test_plan_stays_within_the_limits_and_passes_are_level(planned):
     assert plan.duration == pytest.approx(s.duration)
 
 
+@pytest.mark.slow
 def test_achievable_holds_every_pose_that_fits():
     """Independent: random strokes within the limits, the fine outline polygons that fit (shapely), their
     union inside the achievable area."""

@@ -105,6 +105,7 @@ def test_set_key_paths():
             set_key(data, key, 0.0)
 
 
+@pytest.mark.slow
 def test_local_cluster_runs_a_study_with_invalid_and_failing_designs(cluster, tmp_path):
     """A design whose rock is invalid and one that fails while it runs (the boom cannot reach its lift): both
     rows carry their error, the others are computed."""
@@ -125,6 +126,7 @@ def test_local_cluster_runs_a_study_with_invalid_and_failing_designs(cluster, tm
     pd.testing.assert_frame_equal(stable(on_disk), stable(table))
 
 
+@pytest.mark.slow
 def test_cli_counts_the_designs_that_did_not_run(capsys, tmp_path):
     path = study_file(tmp_path, ucs="[60.0, -5.0]")
     code, out, err = run(capsys, "sweep", str(path), "--out", str(tmp_path / "out"), "--workers", "2")
@@ -141,6 +143,7 @@ def test_cli_counts_the_designs_that_did_not_run(capsys, tmp_path):
     assert code == 0 and "2 run now" in out
 
 
+@pytest.mark.slow
 def test_dask_scheduler_and_worker_processes(cluster, tmp_path):
     """`dask scheduler` and two `dask worker` processes, the study through --scheduler-file: the same table."""
     path = study_file(tmp_path)
@@ -176,6 +179,7 @@ def test_dask_scheduler_and_worker_processes(cluster, tmp_path):
     pd.testing.assert_frame_equal(stable(remote), stable(local))
 
 
+@pytest.mark.slow
 def test_a_worker_killed_mid_study_loses_nothing(tmp_path):
     from distributed import Client, LocalCluster
 
@@ -196,6 +200,7 @@ def test_a_worker_killed_mid_study_loses_nothing(tmp_path):
     pd.testing.assert_frame_equal(stable(table), stable(reference))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL])
 def test_an_interrupted_study_resumes_to_the_same_table(tmp_path, sig):
     path = study_file(tmp_path, duration=8.0, lead="[1200.0, 1800.0, 2400.0, 3600.0]", ucs="[40.0, 60.0]")

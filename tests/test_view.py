@@ -133,3 +133,7 @@ def test_paths_of_a_chosen_set_of_picks(browser, pages):
     assert page.evaluate(count) == 72 * n
     assert log["errors"] == []
     page.close()
+
+
+#: Every test here drives a browser: slow (left out of the quick loop, run by CI).
+pytestmark = pytest.mark.slow
