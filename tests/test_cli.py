@@ -1,18 +1,17 @@
 """The command line end to end: simulate, fk, machine show, and every bad input (one line, status 2, no output)."""
 
+
 import csv
-import signal
 import subprocess
 import sys
-import time
-
 import numpy as np
 import pytest
-
 import roadheader as rh
 from roadheader.cli import main
 from roadheader.kinematics.forward import OUTPUT_NAMES
 from samples import MACHINE
+import signal
+import time
 
 
 def run(capsys, *argv):
@@ -41,8 +40,6 @@ def assert_clean_error(code, err, *parts):
     for p in parts:
         assert p in lines[0], (p, lines[0])
 
-
-# ---------------------------------------------------------------- simulate
 
 def test_simulate_paper(capsys, tmp_path):
     out_dir = tmp_path / "out"
@@ -103,8 +100,6 @@ def test_python_dash_m(tmp_path):
                            "--out", str(tmp_path / "o.csv")], capture_output=True, text=True)
     assert proc.returncode == 2 and proc.stderr.startswith("error: nope: no such file or preset")
 
-
-# ---------------------------------------------------------------- fk
 
 @pytest.fixture
 def machine_file(tmp_path):
@@ -185,6 +180,8 @@ def fk_error(capsys, tmp_path, states_text, *extra, machine="paper-2016"):
 
 
 HI = rh.reachable_interval(rh.load_machine("paper-2016").geometry)[1]
+
+
 FK_BAD = [
     (None, ["missing.csv", "no such file"]),
     ("", ["empty file"]),
@@ -237,8 +234,6 @@ def test_fk_failure_keeps_an_existing_output(capsys, tmp_path):
     assert code == 2 and out.read_text() == "precious\n"
 
 
-# ---------------------------------------------------------------- machine show, usage
-
 def test_machine_show(capsys, machine_file):
     code, out, _ = run(capsys, "machine", "show")
     assert code == 0
@@ -264,8 +259,6 @@ def test_help_and_version(capsys):
     code, out, _ = run(capsys, "--version")
     assert code == 0 and rh.__version__ in out
 
-
-# ---------------------------------------------------------------- formats, heads
 
 def test_csv_floats_read_back_exactly(tmp_path):
     from roadheader.io.tables import write_table
@@ -355,36 +348,6 @@ def test_machine_show_picks_csv_and_figures(capsys, tmp_path):
         f"wrote 2 files into {tmp_path / 'fig'}: head_layout.png, head_3d.png"]
 
 
-def test_every_command_says_what_it_wrote(capsys, tmp_path):
-    """fk and ik name the file, its rows and its size; a command that writes nothing prints no 'wrote'."""
-    states = write_states(tmp_path, "H,l_Y,l_S\n0,2100,1538\n10,2110,1540\n")
-    code, out, err = run(capsys, "fk", "-m", "transverse-72", "--states", str(states), "--out", str(tmp_path / "o.csv"))
-    assert code == 0, err
-    size = (tmp_path / "o.csv").stat().st_size
-    assert out == f"wrote {tmp_path / 'o.csv'}: 144 rows (2 states x 72 pick(s)), {size / 1e3:.3g} kB\n"
-    targets = write_states(tmp_path, "x,y,z\n4300,1800,-900\n", name="targets.csv")
-    code, out, err = run(capsys, "ik", "-m", "transverse-72", "--targets", str(targets), "--out", str(tmp_path / "i.csv"))
-    assert code == 0, err
-    assert out.startswith(f"wrote {tmp_path / 'i.csv'}: 1 rows of actuator states (fk input), ") and out.endswith(" B\n")
-    code, out, _ = run(capsys, "machine", "show")
-    assert code == 0 and "wrote" not in out
-
-
-def test_help_texts_state_what_the_commands_do(capsys):
-    """plan's help describes the planner as it is, and the defaults the help states are the code's."""
-    from roadheader.cutting.surface import DEFAULT_RESOLUTION
-    from roadheader.runs.plan import PARQUET_ABOVE_ROWS
-
-    code, out, _ = run(capsys, "plan", "--help")
-    text = " ".join(out.split())
-    assert code == 0 and "S-shaped" not in text and "no over-cut" in text and "TOPP-RA" in text
-    assert f"more than {PARQUET_ABOVE_ROWS:,} rows".replace(",", " ") in text
-    code, out, _ = run(capsys, "loads", "--help")
-    assert f"[default: {DEFAULT_RESOLUTION:g}]" in " ".join(out.split())
-
-
-# ---------------------------------------------------------------- ik, coverage, plan
-
 def test_ik_chains_into_fk(capsys, tmp_path):
     targets = write_states(tmp_path, "t,x,y,z,vx,vy,vz\n0,4300,1800,-900,20,-15,30\n1,4400,1700,-800,0,0,0\n",
                            name="targets.csv")
@@ -415,6 +378,7 @@ def test_ik_unreachable_target(capsys, tmp_path):
     assert_clean_error(code, err, "missing required column(s) z")
 
 
+@pytest.mark.slow
 def test_coverage_and_plan_commands(capsys, tmp_path):
     code, out, err = run(capsys, "coverage", "-m", "transverse-72", "--section", "rect-4.5x3.5", "--out", str(tmp_path / "c"))
     assert code == 0, err
@@ -478,7 +442,107 @@ def test_streamed_output_in_small_chunks_equals_one_chunk(capsys, tmp_path, monk
     assert (tmp_path / "one" / "pick_extremes.csv").read_bytes() == (tmp_path / "many" / "pick_extremes.csv").read_bytes()
 
 
-# ---------------------------------------------------------------- signals
+def test_no_arguments_prints_the_help(capsys):
+    code, out, err = run(capsys)
+    assert code == 0 and out.startswith("Usage: roadheader") and "simulate" in out and err == ""
+
+
+def test_usage_messages_end_cleanly(capsys):
+    code, _, err = run(capsys, "simulate", "--format", "xlsx")
+    assert_clean_error(code, err, "'xlsx' is not one of 'csv', 'parquet' (see 'roadheader simulate --help')")
+    assert ".;" not in err and ". (see" not in err
+
+
+def test_control_characters_in_an_argument_stay_on_one_line(capsys):
+    code, _, err = run(capsys, "simulate", "--machine", "bad\rname\nhere")
+    assert_clean_error(code, err, "bad\\rname\\nhere")
+
+
+def test_ctrl_c_while_importing_is_one_line():
+    code = ("import builtins; real = builtins.__import__\n"
+            "def imp(name, *a, **k):\n"
+            "    if name == 'numba': raise KeyboardInterrupt\n"
+            "    return real(name, *a, **k)\n"
+            "builtins.__import__ = imp\n"
+            "from roadheader.cli import main; main(['machine', 'show'])\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert proc.returncode == 130 and proc.stderr == "error: interrupted\n"
+
+
+def test_simulate_says_when_threads_exceed_the_cores(capsys, tmp_path):
+    import os
+
+    code, out, err = run(capsys, "simulate", "--out", str(tmp_path), "--no-figures", "--threads", "64")
+    used = min(os.cpu_count(), 64)
+    assert code == 0 and f"{used} thread(s)" in out and "--threads 64" in err
+
+
+@pytest.mark.parametrize("dt, message", [("1e-9", "gives 4e+10 states"), ("5e-324", "states; at most"),
+                                         ("1e308", "longer than duration"), ("nan", "must be a finite number")])
+def test_simulate_refuses_absurd_time_steps(capsys, tmp_path, dt, message):
+    code, _, err = run(capsys, "simulate", "--dt", dt, "--out", str(tmp_path / "o"))
+    assert_clean_error(code, err, message)
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("column, value", [("H_dot", "1e155"), ("omega3", "-1e308"), ("l_S_ddot", "1e200")])
+def test_fk_huge_rates_are_row_errors_not_infinite_results(capsys, tmp_path, column, value):
+    code, err, _ = fk_error(capsys, tmp_path, f"H,l_Y,l_S,{column}\n0,2100,1538,{value}\n")
+    assert_clean_error(code, err, "row 1 (line 2)", f"{column} = ", "beyond any machine's")
+
+
+def test_fk_on_a_results_file_says_how_to_feed_it_back(capsys, tmp_path):
+    run(capsys, "simulate", "--out", str(tmp_path / "s"), "--no-figures")
+    results = tmp_path / "s" / "results.csv"
+    code, err, _ = fk_error(capsys, tmp_path, results.read_text())
+    assert_clean_error(code, err, "results file of simulate or fk", "--from-results")
+    again = tmp_path / "again.csv"
+    assert run(capsys, "fk", "-m", "paper-2016", "--states", str(results), "--from-results", "--out", str(again))[0] == 0
+    assert again.read_text() == results.read_text()
+
+
+def test_machine_show_gives_theta4_its_range(capsys):
+    code, out, _ = run(capsys, "machine", "show", "transverse-72")
+    assert code == 0 and "theta4 over it: -1.5039 .. 13.7216 deg" in out
+
+
+def test_failing_machine_show_writes_neither_output(capsys, tmp_path):
+    picks = tmp_path / "p.csv"
+    picks.write_text("old\n")
+    blocker = tmp_path / "figures"
+    blocker.write_text("a file where the directory should go")
+    code, _, err = run(capsys, "machine", "show", "transverse-72", "--picks-csv", str(picks), "--figures", str(blocker))
+    assert_clean_error(code, err, "not a directory")
+    assert picks.read_text() == "old\n" and not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
+
+
+def test_every_command_says_what_it_wrote(capsys, tmp_path):
+    """fk and ik name the file, its rows and its size; a command that writes nothing prints no 'wrote'."""
+    states = write_states(tmp_path, "H,l_Y,l_S\n0,2100,1538\n10,2110,1540\n")
+    code, out, err = run(capsys, "fk", "-m", "transverse-72", "--states", str(states), "--out", str(tmp_path / "o.csv"))
+    assert code == 0, err
+    size = (tmp_path / "o.csv").stat().st_size
+    assert out == f"wrote {tmp_path / 'o.csv'}: 144 rows (2 states x 72 pick(s)), {size / 1e3:.3g} kB\n"
+    targets = write_states(tmp_path, "x,y,z\n4300,1800,-900\n", name="targets.csv")
+    code, out, err = run(capsys, "ik", "-m", "transverse-72", "--targets", str(targets), "--out", str(tmp_path / "i.csv"))
+    assert code == 0, err
+    assert out.startswith(f"wrote {tmp_path / 'i.csv'}: 1 rows of actuator states (fk input), ") and out.endswith(" B\n")
+    code, out, _ = run(capsys, "machine", "show")
+    assert code == 0 and "wrote" not in out
+
+
+def test_help_texts_state_what_the_commands_do(capsys):
+    """plan's help describes the planner as it is, and the defaults the help states are the code's."""
+    from roadheader.cutting.surface import DEFAULT_RESOLUTION
+    from roadheader.runs.plan import PARQUET_ABOVE_ROWS
+
+    code, out, _ = run(capsys, "plan", "--help")
+    text = " ".join(out.split())
+    assert code == 0 and "S-shaped" not in text and "no over-cut" in text and "TOPP-RA" in text
+    assert f"more than {PARQUET_ABOVE_ROWS:,} rows".replace(",", " ") in text
+    code, out, _ = run(capsys, "loads", "--help")
+    assert f"[default: {DEFAULT_RESOLUTION:g}]" in " ".join(out.split())
+
 
 def _staged(directory):
     return [p for p in directory.iterdir() if p.name.endswith(".partial")]
@@ -526,8 +590,6 @@ def test_main_gives_a_caller_its_signal_handlers_back(capsys):
     assert run(capsys, "--version")[0] == 0
     assert (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)) == before
 
-
-# ---------------------------------------------------------------- loads: inputs the same in every format
 
 def test_loads_keeps_the_input_cells_whatever_the_format(capsys, tmp_path):
     """head_loads.csv is CSV in every run: its input columns are the cells of the states file verbatim (``+5``

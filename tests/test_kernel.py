@@ -5,13 +5,13 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-
 import roadheader as rh
 from samples import with_picks
 from roadheader.kinematics.forward import OUTPUT_NAMES
-from roadheader.kinematics.results import PickMotion
 from roadheader.model.rotations import wrap_angle
 from strategies import l_Y_at, machines, states
+from roadheader.kinematics.results import PickMotion
+
 
 RTOL = 1e-12
 
@@ -111,7 +111,24 @@ def test_kernel_at_the_stroke_ends_and_across_the_branch(m):
     assert_same(rh.forward(m, cols), rh.forward(m, cols, backend="numpy"), rtol_rates=1e-13 / ratio**2)
 
 
-# --- the packed layouts: one definition each, the names bound to their offsets, every packer in step
+def test_numba_without_a_writable_cache_compiles_without_it(monkeypatch):
+    import numba
+
+    from roadheader import compiled
+
+    calls = []
+    real = numba.njit
+
+    def njit(*args, cache=False, **kw):
+        calls.append(cache)
+        if cache:
+            raise RuntimeError("cannot cache function 'f': no locator available for file '/ro/kernel.py'")
+        return real(*args, **kw)
+
+    monkeypatch.setattr(numba, "njit", njit)
+    f = compiled.jit()(lambda x: x + 1)
+    assert calls == [True, False] and f(1) == 2
+
 
 def _layout_modules():
     from roadheader.cutting import layout as cutting_layout

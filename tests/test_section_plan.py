@@ -216,7 +216,9 @@ SECTIONS = {
 }
 
 
-@pytest.fixture(scope="module", params=sorted(SECTIONS))
+#: The quick loop plans the preset rectangle only; the other sections are slow (a plan takes seconds).
+@pytest.fixture(scope="module", params=[k if k == "rect-4.5x3.5" else pytest.param(k, marks=pytest.mark.slow)
+                                        for k in sorted(SECTIONS)])
 def planned(request):
     p = plan_section(LIMITED, SECTIONS[request.param])
     return p, plan_areas(LIMITED, p)
@@ -248,6 +250,7 @@ def test_plan_stays_within_the_limits_and_passes_are_level(planned):
     assert plan.duration == pytest.approx(s.duration)
 
 
+@pytest.mark.slow
 def test_achievable_holds_every_pose_that_fits():
     """Independent: random strokes within the limits, the fine outline polygons that fit (shapely), their
     union inside the achievable area."""
@@ -280,3 +283,16 @@ def test_overcut_tolerance_lets_the_head_cross_by_that_much():
     assert -20.0 <= c.min() < -10.0
 
 
+@pytest.mark.parametrize("plan, message", [({"dt": 5e-301}, "plan.dt: dt = 5e-301 is outside [0.0001"),
+                                           ({"sample": 1e-9}, "plan.sample: sample = 1e-09 is outside [0.001")])
+def test_absurd_plan_steps_are_refused_naming_the_key(plan, message):
+    with pytest.raises(rh.InputError, match=message.replace("[", r"\[").replace(".", r"\.")):
+        section_from_file_data({"name": "s", "profile": {"shape": "rectangle", "width": 4500.0, "height": 3500.0},
+                                "plan": plan}, "s.toml")
+
+
+def test_a_latin1_polygon_file_cannot_be_read(tmp_path):
+    (tmp_path / "o.csv").write_bytes("u,v\n0,0\n1000,0\n0,1000\n# caf\xe9\n".encode("latin-1"))
+    (tmp_path / "s.toml").write_text('name = "p"\n[profile]\nshape = "polygon"\nfile = "o.csv"\n')
+    with pytest.raises(rh.InputError, match="cannot read"):
+        rh.load_section(tmp_path / "s.toml")

@@ -4,24 +4,28 @@ Skipped when /usr/bin/chromium is missing, except under CI (CI=true), where .ci/
 missing browser is a failure.
 """
 
+
 import csv
 import os
 import shutil
 from pathlib import Path
-
 import numpy as np
 import pytest
-
 from roadheader.cli import main
 
+
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
+
+
 ARGS = ["--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader", "--use-angle=swiftshader",
         "--disable-background-networking", "--disable-component-update", "--disable-sync", "--no-first-run"]
+
 
 if not Path(CHROMIUM).exists():
     if os.environ.get("CI"):
         raise RuntimeError("CI needs Debian's chromium for the browser tests: apt-get install chromium")
     pytest.skip("no chromium: apt-get install chromium to run the browser tests", allow_module_level=True)
+
 
 sync_playwright = pytest.importorskip("playwright.sync_api").sync_playwright
 
@@ -221,3 +225,7 @@ def test_axis_titles_are_inside_their_panels(browser, pages):
             assert left - 1 <= l and r <= right + 1 and top - 1 <= t and b <= bottom + 1, (panel, (l, t, r, b))
     assert boxes["t_title_top"] > boxes["y3_bottom"]
     page.close()
+
+
+#: Every test here drives a browser: slow (left out of the quick loop, run by CI).
+pytestmark = pytest.mark.slow
