@@ -458,17 +458,6 @@ def test_control_characters_in_an_argument_stay_on_one_line(capsys):
     assert_clean_error(code, err, "bad\\rname\\nhere")
 
 
-def test_ctrl_c_while_importing_is_one_line():
-    code = ("import builtins; real = builtins.__import__\n"
-            "def imp(name, *a, **k):\n"
-            "    if name == 'numba': raise KeyboardInterrupt\n"
-            "    return real(name, *a, **k)\n"
-            "builtins.__import__ = imp\n"
-            "from roadheader.cli import main; main(['machine', 'show'])\n")
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
-    assert proc.returncode == 130 and proc.stderr == "error: interrupted\n"
-
-
 def test_simulate_says_when_threads_exceed_the_cores(capsys, tmp_path):
     import os
 
@@ -571,15 +560,17 @@ def test_a_signal_mid_run_exits_with_its_status_and_leaves_nothing(tmp_path, sig
     assert "Traceback" not in err and list(tmp_path.iterdir()) == []
 
 
-def test_ctrl_c_while_a_command_imports_is_one_line(tmp_path):
-    """A KeyboardInterrupt inside a command (here while simulate imports numba) is the one line, status 130: click
-    does not add its empty line."""
+@pytest.mark.parametrize("module, argv", [("numba", ["simulate", "--no-figures", "--out", "never"]),
+                                          ("pydantic", ["machine", "show"])])
+def test_ctrl_c_while_a_command_imports_is_one_line(tmp_path, module, argv):
+    """A KeyboardInterrupt inside a command (while it imports ``module``) is the one line, status 130: click
+    does not add its empty line, and nothing is written."""
     code = ("import builtins; real = builtins.__import__\n"
             "def imp(name, *a, **k):\n"
-            "    if name == 'numba': raise KeyboardInterrupt\n"
+            f"    if name == {module!r}: raise KeyboardInterrupt\n"
             "    return real(name, *a, **k)\n"
             "builtins.__import__ = imp\n"
-            "from roadheader.cli import main; main(['simulate', '--no-figures', '--out', 'never'])\n")
+            f"from roadheader.cli import main; main({argv!r})\n")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, cwd=tmp_path)
     assert proc.returncode == 130 and proc.stderr == "error: interrupted\n" and proc.stdout == ""
     assert list(tmp_path.iterdir()) == []
