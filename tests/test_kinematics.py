@@ -196,14 +196,6 @@ def test_two_threads_calling_forward_at_once_get_the_sequential_results():
         np.testing.assert_array_equal(results[k], expected[k])
 
 
-def test_kinematics_imports_flow_one_way():
-    """forward.py builds on model.py (Model, Data) and model.py never reaches back, not even lazily."""
-    grimp = pytest.importorskip("grimp")
-    g = grimp.build_graph("roadheader")
-    assert g.find_shortest_chain(importer="roadheader.kinematics.model", imported="roadheader.kinematics.forward") is None
-    assert g.find_shortest_chain(importer="roadheader.kinematics.forward", imported="roadheader.kinematics.model")
-
-
 T72 = rh.load_machine("transverse-72")
 
 

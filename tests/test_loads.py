@@ -62,7 +62,7 @@ def test_roxborough_liu_and_goktan_against_hand_values():
     (dict(ucs=0.0, bts=5.0), "ucs"), (dict(ucs=-60.0, bts=5.0), "ucs"), (dict(ucs=60.0, bts=0.0), "bts"),
     (dict(ucs=60.0, bts=-1.0), "bts"), (dict(ucs=60.0, bts=70.0), "bts"), (dict(ucs=60, bts=5, model="mohr"), "model"),
     (dict(ucs=60.0, bts=5.0, model="goktan"), "friction_angle"), (dict(ucs=60.0, bts=5.0, normal_ratio=-1), "normal_ratio"),
-    (dict(ucs=float("nan"), bts=5.0), "ucs"),
+    (dict(ucs=float("nan"), bts=5.0), "ucs"), (dict(ucs=1e-300, bts=1e-301), "ucs"),
 ])
 def test_bad_rock_is_a_typed_error_naming_its_key(kw, key):
     with pytest.raises(InputError) as e:

@@ -61,7 +61,7 @@ BAD = [
     (VALID.replace("r3 = [20.0, -510.0, 0.0]", "r3 = [0.0, 0.0, 0.0]"), "lie on the boom pivot axis"),
     (VALID.replace("pinion_radius = 1500.0", "pinion_radius = 1500.0\ntheta2_guess = 1.7710883661826826"),
      "assembly modes"),
-    (VALID + "[dynamics]\ncylinder_bore = 5e-324\n", "dynamics.cylinder_bore: cylinder_bore = 4.940656458e-324 is outside [0.001"),
+    (VALID + "[dynamics]\ncylinder_bore = 5e-324\n", "dynamics.cylinder_bore: cylinder_bore = 4.94066e-324 is outside [0.001, 1e+06] mm"),
     (VALID + "[dynamics]\ncylinder_bore = 100.0\ncylinder_rod = 120.0\n", "dynamics.cylinder_rod: cylinder_rod = 120 mm"),
     (VALID + "[dynamics]\nlift_cylinders = 0\n", "dynamics.lift_cylinders:"),
     (VALID + "[dynamics]\ngravity = [0.0, -1e300, 0.0]\n", "dynamics.gravity: gravity = [0, -1e+300, 0] m/s^2"),

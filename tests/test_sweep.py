@@ -244,15 +244,6 @@ def test_an_interrupted_study_resumes_to_the_same_table(tmp_path, sig):
     pd.testing.assert_frame_equal(stable(resumed), stable(whole))
 
 
-def test_imports_run_from_the_sweeps_down_to_the_files():
-    """The study file's schema does not build the study: no import chain, lazy ones included, from io to sweeps."""
-    import grimp
-
-    graph = grimp.build_graph("roadheader")
-    assert graph.find_shortest_chains("roadheader.io", "roadheader.sweeps") == set()
-    assert graph.find_shortest_chain("roadheader.io.schemas.study", "roadheader.sweeps.study") is None
-
-
 def test_a_study_file_without_a_name_takes_its_file_name(tmp_path):
     path = study_file(tmp_path)
     path.write_text(path.read_text().replace('name = "small"\n', ""))

@@ -30,7 +30,7 @@ import numpy as np
 
 from .. import checks
 from ..errors import InputError
-from ..model.bounds import MAX_LENGTH, MAX_STRENGTH
+from ..model.bounds import MAX_LENGTH, MAX_STRENGTH, MIN_STRENGTH
 
 MODELS = ("evans", "roxborough-liu", "goktan")
 #: The models that need the friction angle.
@@ -57,7 +57,7 @@ class Rock:
         if not isinstance(self.name, str) or not self.name:
             raise InputError("name must be a non-empty string", key="name")
         put = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 -- frozen: fields are set once, here
-        put("ucs", checks.real(self.ucs, "ucs", unit="MPa", lo=0.0, lo_open=True, hi=MAX_STRENGTH))
+        put("ucs", checks.real(self.ucs, "ucs", unit="MPa", lo=MIN_STRENGTH, hi=MAX_STRENGTH))
         put("bts", checks.real(self.bts, "bts", unit="MPa", lo=0.0, lo_open=True, hi=MAX_STRENGTH))
         if self.bts >= self.ucs:
             raise InputError(f"bts = {self.bts:g} MPa must be smaller than ucs = {self.ucs:g} MPa (a rock's tensile "

@@ -33,5 +33,6 @@ MAX_FORCE = 1e9
 MAX_MOMENT = 1e16
 #: Any gravity, m/s^2 (a thousand times the Earth's).
 MAX_GRAVITY = 1e4
-#: Any rock strength, MPa.
-MAX_STRENGTH = 1e4
+#: Any rock strength, MPa; the least is far below the softest coal or clay (about 1 MPa and 0.02 MPa), so that
+#: no force formula that divides by a strength overflows (``ucs = 1e-300`` gave infinite pick forces).
+MIN_STRENGTH, MAX_STRENGTH = 1e-3, 1e4

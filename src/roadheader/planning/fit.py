@@ -35,7 +35,9 @@ from .. import checks
 from ..kinematics.inverse import face_inverse
 from ..model.bounds import MAX_LENGTH
 from ..model.machine import Machine
-from .workspace import THETA3_SAMPLES, outline_circles, outlines, require_limits, side_hull_vertices, _hulls
+from .workspace import (
+    THETA3_SAMPLES, convex_hulls, outline_circles, outlines, require_limits, side_hull_vertices,
+)
 
 #: Bisection steps that put a boundary point on the region's edge (the bracket is one grid cell: 2^-40 of it).
 BISECTIONS = 40
@@ -195,4 +197,4 @@ def _pair_hulls(fit: Fit, a: np.ndarray, b: np.ndarray, samples: int) -> np.ndar
     H, l_Y = fit.strokes(*np.concatenate([a, b]).T)
     n = len(a)
     parts = side_hull_vertices(fit.machine, H, l_Y, np.full(2 * n, fit.l_S), heading=fit.heading, samples=samples)
-    return np.concatenate([_hulls(np.concatenate([v[:n], v[n:]], axis=1)) for v in parts])
+    return np.concatenate([convex_hulls(np.concatenate([v[:n], v[n:]], axis=1)) for v in parts])

@@ -128,7 +128,7 @@ def tip_points(machine: Machine, H, l_Y, l_S, samples: int = THETA3_SAMPLES) -> 
     return head_centre(machine, H, l_Y, l_S)[:, None, None, :] + np.einsum("nij,skj->nski", turn, local)
 
 
-def _hulls(points: np.ndarray) -> np.ndarray:
+def convex_hulls(points: np.ndarray) -> np.ndarray:
     """Convex hulls of point sets ``(n, m, 2)``: an array of n shapely geometries."""
     # A line string through the points is built from the coordinate array at once (a multipoint would
     # create a geometry per point); its hull is the points' hull.
@@ -146,14 +146,14 @@ def side_hull_vertices(machine: Machine, H, l_Y, l_S, view=face_view, heading: f
     """Per head (right, then left if mirrored): the vertices of its convex outline at each pose,
     ``(n_poses, M, 2)`` in ``view`` (padded by repeating the last vertex); ``samples`` points per circle."""
     pts = view(tip_points(machine, H, l_Y, l_S, samples), heading)      # (n_poses, K, n_circles, 2)
-    return [_vertices(_hulls(pts[:, :, side].reshape(len(pts), -1, 2)))
+    return [_vertices(convex_hulls(pts[:, :, side].reshape(len(pts), -1, 2)))
             for side in _sides(outline_circles(machine)[:, 1])]
 
 
 def outlines(machine: Machine, H, l_Y, l_S, view=face_view, heading: float = 0.0,
              samples: int = THETA3_SAMPLES) -> np.ndarray:
     """The head outline (a shapely geometry: the union of the heads' convex outlines) at each pose, ``(n_poses,)``."""
-    parts = [_hulls(v) for v in side_hull_vertices(machine, H, l_Y, l_S, view, heading, samples)]
+    parts = [convex_hulls(v) for v in side_hull_vertices(machine, H, l_Y, l_S, view, heading, samples)]
     return parts[0] if len(parts) == 1 else shapely.union(parts[0], parts[1])
 
 
@@ -161,7 +161,7 @@ def swept(machine: Machine, H, l_Y, l_S, view=face_view, heading: float = 0.0, s
     """The area the head sweeps moving through the poses in order (hulls of consecutive outlines, per head)."""
     pieces = []
     for v in side_hull_vertices(machine, H, l_Y, l_S, view, heading, samples):
-        pieces.append(_hulls(np.concatenate([v[:-1], v[1:]], axis=-2)) if len(v) > 1 else _hulls(v))
+        pieces.append(convex_hulls(np.concatenate([v[:-1], v[1:]], axis=-2)) if len(v) > 1 else convex_hulls(v))
     return shapely.union_all(np.concatenate(pieces))
 
 
@@ -179,7 +179,7 @@ def envelope(machine: Machine, view=face_view, heading: float = 0.0, grid: tuple
             a = np.take(pose, range(pose.shape[axis] - 1), axis=axis)
             b = np.take(pose, range(1, pose.shape[axis]), axis=axis)
             pair = np.concatenate([a, b], axis=-2)
-            pieces.append(_hulls(pair.reshape(-1, *pair.shape[-2:])))
+            pieces.append(convex_hulls(pair.reshape(-1, *pair.shape[-2:])))
     return shapely.union_all(np.concatenate(pieces))
 
 
@@ -200,7 +200,7 @@ def head_centre_reach(machine: Machine, view=face_view, heading: float = 0.0, gr
     HH, YY, SS = stroke_grid(machine, grid, l_S)
     o3 = view(head_centre(machine, HH.ravel(), YY.ravel(), SS.ravel()), heading).reshape(*HH.shape, 2)
     cells = np.stack([o3[:-1, :-1], o3[1:, :-1], o3[1:, 1:], o3[:-1, 1:]], axis=-2)   # quads of the grid
-    return shapely.union_all(_hulls(cells.reshape(-1, 4, 2)))
+    return shapely.union_all(convex_hulls(cells.reshape(-1, 4, 2)))
 
 
 def head_centre(machine: Machine, H, l_Y, l_S) -> np.ndarray:
