@@ -215,10 +215,22 @@ def test_a_worker_killed_mid_study_loses_nothing(tmp_path):
     pd.testing.assert_frame_equal(stable(table), stable(reference))
 
 
+def long_study(tmp_path):
+    """A study to interrupt: 24 designs of a 40 s cycle (tenths of a second each, one a task), so that once the
+    first designs are written seconds of work remain however fast the machine (8 designs of an 8 s cycle ran in
+    chunks and were all done before the signal landed)."""
+    return study_file(tmp_path, duration=40.0, lead="[1200.0, 1800.0, 2400.0, 3600.0]",
+                      ucs="[30.0, 40.0, 50.0, 60.0, 70.0, 80.0]")
+
+
+LONG_STUDY_DESIGNS = 24
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL])
 def test_an_interrupted_study_resumes_to_the_same_table(tmp_path, sig):
-    path = study_file(tmp_path, duration=8.0, lead="[1200.0, 1800.0, 2400.0, 3600.0]", ucs="[40.0, 60.0]")
+    path = long_study(tmp_path)
+    n = LONG_STUDY_DESIGNS
     out = tmp_path / "out"
     argv = [sys.executable, "-m", "roadheader", "sweep", str(path), "--out", str(out), "--workers", "2",
             "--no-figures"]
@@ -235,12 +247,13 @@ def test_an_interrupted_study_resumes_to_the_same_table(tmp_path, sig):
     proc.communicate(timeout=120)
     assert proc.returncode == (130 if sig == signal.SIGINT else -9)
     partial = written(designs)
-    assert 2 <= partial < 8
+    assert 2 <= partial < n
     again = subprocess.run(argv, capture_output=True, text=True, timeout=300)
     assert again.returncode == 0, again.stderr
-    assert f"{partial} already done, {8 - partial} run now" in again.stdout
+    assert f"{n} designs ({partial} already done, {n - partial} run now)" in again.stdout
     resumed = pd.read_parquet(out / "sweep.parquet")
     whole = rh.sweep(path, workers=1)
+    assert len(whole) == n and (whole["status"] == "ok").all()
     pd.testing.assert_frame_equal(stable(resumed), stable(whole))
 
 
@@ -490,7 +503,7 @@ def test_a_metric_that_cannot_be_computed_is_missing_not_zero(cluster, tmp_path,
 def test_ctrl_c_stops_a_local_sweep_quietly(tmp_path):
     """SIGINT to the whole process group, as a terminal's Ctrl-C sends it: the workers ignore it (the command
     stops them), and all that is printed after the progress is ``error: interrupted``, exit 130."""
-    path = study_file(tmp_path, duration=8.0, lead="[1200.0, 1800.0, 2400.0, 3600.0]", ucs="[40.0, 60.0]")
+    path = long_study(tmp_path)
     out = tmp_path / "out"
     proc = subprocess.Popen([sys.executable, "-m", "roadheader", "sweep", str(path), "--out", str(out),
                              "--workers", "2", "--no-figures"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
@@ -508,7 +521,7 @@ def test_ctrl_c_stops_a_local_sweep_quietly(tmp_path):
     assert proc.returncode == 130, err
     lines = [line for line in err.splitlines() if line.strip() and not line.startswith("small:")]
     assert lines == ["error: interrupted"], err
-    assert written(out / "designs") < 8
+    assert written(out / "designs") < LONG_STUDY_DESIGNS
 
 
 def test_sweep_figure_axes_have_units_and_the_title_is_clear_of_the_panels():

@@ -135,7 +135,32 @@ def connect(workers: int | None = None, scheduler: str | None = None, scheduler_
     with _children_ignore_sigint():
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
                                silence_logs=logging.ERROR)
-    return Client(cluster), cluster
+    client = None
+    try:
+        client = Client(cluster)
+        client.register_plugin(_quiet_once_closing(), name=_QUIET)
+    except BaseException:                 # a Ctrl-C here too: the cluster is the command's to stop
+        close(client, cluster)
+        raise
+    return client, cluster
+
+
+_QUIET = "roadheader-quiet-once-closing"
+
+
+def _quiet_once_closing():
+    """A plugin of the local cluster's workers: a worker that closes logs nothing more.  Its heartbeat in flight
+    while it closes its connections (or while the command stops the scheduler) fails with an ERROR and a
+    traceback that say nothing; its errors until then are logged as before."""
+    from distributed import WorkerPlugin
+
+    class QuietOnceClosing(WorkerPlugin):
+        name = _QUIET
+
+        def teardown(self, worker):       # Worker.close calls it first, before its comms go
+            logging.disable(logging.ERROR)
+
+    return QuietOnceClosing()
 
 
 def close(client, cluster) -> None:
@@ -146,7 +171,8 @@ def close(client, cluster) -> None:
     for q in quiet:
         q.setLevel(logging.CRITICAL)
     try:
-        client.close()
+        if client is not None:
+            client.close()
         if cluster is not None:
             cluster.close()
     finally:
