@@ -117,7 +117,8 @@ def connect(workers: int | None = None, scheduler: str | None = None, scheduler_
             timeout: float = CONNECT_TIMEOUT):
     """``(client, cluster)``: to the cluster at ``scheduler`` / in ``scheduler_file`` / in
     ``DASK_SCHEDULER_ADDRESS`` (cluster None), waiting at most ``timeout`` s for it, or to a new ``LocalCluster``
-    of ``workers`` processes (default: the cores) with one thread each, its workers' log quiet but for errors."""
+    of ``workers`` processes (default: the cores) with one thread each, its workers' log quiet but for errors
+    (and silent once they close: :func:`_quiet_once_closing`)."""
     check_options(workers, scheduler, scheduler_file, timeout)
     _require_dask()
     from distributed import Client, LocalCluster
