@@ -325,7 +325,6 @@ def run_study(study: Study, client, store: Store | None = None, section=None,
     makes a design's row on a worker: :func:`run_design` (a stand-in measures the engine alone:
     ``benchmarks/bench_sweep.py``)."""
     import pandas as pd
-    from distributed import as_completed
 
     todo = _todo(study, store.done() if store is not None else set())
     threads = sum(client.nthreads().values())
@@ -341,7 +340,7 @@ def run_study(study: Study, client, store: Store | None = None, section=None,
         return client.map(_run_chunk, [task] * len(chunks), chunks, [study_future] * len(chunks),
                           [section_future] * len(chunks), key=[f"designs-{c[0][1]}-{len(c)}" for c in chunks],
                           pure=False, retries=2)
-    queue = as_completed(submit(window), with_results=True)
+    running = submit(window)
     rows, pending = [], []
     last = time.monotonic()
 
@@ -353,30 +352,31 @@ def run_study(study: Study, client, store: Store | None = None, section=None,
         last = time.monotonic()
 
     try:
-        while not queue.is_empty():
-            # polled, not as_completed's blocking wait (which can sleep its 0.1 s after a design is in); the
-            # designs finished are written within FLUSH_SECONDS even while the next ones take long
+        while running:
+            # The window's futures are polled by their own state, not through distributed.as_completed: its
+            # tracking of a future could miss the last one, a whole study done and the loop waiting forever
+            # (seen once in CI); and its blocking wait sleeps 0.1 s after a design is in.  The designs
+            # finished are written within FLUSH_SECONDS even while the next ones take long.
             delay = 0.001
-            while not queue.has_ready():
+            while not (finished := [f for f in running if f.done()]):
                 if pending and time.monotonic() - last >= FLUSH_SECONDS:
                     flush()
                 time.sleep(delay)
                 delay = min(2 * delay, 0.05)
-            finished = queue.next_batch(block=False)
-            got = [row for _, rows_of_task in finished for row in rows_of_task]
+            ids = {id(f) for f in finished}
+            running = [f for f in running if id(f) not in ids]
+            got = [row for rows_of_task in client.gather(finished) for row in rows_of_task]
             chunk = _chunk_size(got, chunk)
             (pending if store is not None else rows).extend(got)
             if progress is not None:
                 for row in got:
                     progress(row)
-            queue.update(submit(len(finished)))
+            running += submit(len(finished))
             if store is not None and (time.monotonic() - last >= FLUSH_SECONDS or len(pending) >= window):
                 flush()
     finally:
-        with queue.lock:
-            left = list(queue.futures)
-        if left:
-            client.cancel(left)
+        if running:
+            client.cancel(running)
         if store is not None:
             flush()                       # the designs finished before an interrupt are kept
     if store is not None:
