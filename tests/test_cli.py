@@ -11,7 +11,6 @@ from roadheader.cli import main
 from roadheader.kinematics.forward import OUTPUT_NAMES
 from samples import MACHINE
 import signal
-import time
 
 
 def run(capsys, *argv):
@@ -531,33 +530,6 @@ def test_help_texts_state_what_the_commands_do(capsys):
     assert f"more than {PARQUET_ABOVE_ROWS:,} rows".replace(",", " ") in text
     code, out, _ = run(capsys, "loads", "--help")
     assert f"[default: {DEFAULT_RESOLUTION:g}]" in " ".join(out.split())
-
-
-def _staged(directory):
-    return [p for p in directory.iterdir() if p.name.endswith(".partial")]
-
-
-@pytest.mark.parametrize("sig, status, line, twice", [(signal.SIGINT, 130, "error: interrupted", False),
-                                                      (signal.SIGINT, 130, "error: interrupted", True),
-                                                      (signal.SIGTERM, 143, "error: terminated", True)])
-def test_a_signal_mid_run_exits_with_its_status_and_leaves_nothing(tmp_path, sig, status, line, twice):
-    """The contract of roadheader.cli: once main runs, the first SIGINT/SIGTERM is the exit status 130/143 after
-    one error line, whatever the run is doing, and a second one (a double Ctrl-C) does not cut the cleanup
-    short or kill the process by the signal."""
-    proc = subprocess.Popen([sys.executable, "-m", "roadheader", "simulate", "-m", "transverse-72", "--dt", "0.001",
-                             "--no-figures", "--out", str(tmp_path / "o")], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
-    deadline = time.time() + 120
-    while not _staged(tmp_path) and time.time() < deadline and proc.poll() is None:
-        time.sleep(0.02)
-    time.sleep(0.2)
-    proc.send_signal(sig)
-    if twice:
-        time.sleep(0.01)
-        proc.send_signal(sig)
-    _, err = proc.communicate(timeout=120)
-    assert proc.returncode == status and err.strip().splitlines()[-1] == line, err
-    assert "Traceback" not in err and list(tmp_path.iterdir()) == []
 
 
 @pytest.mark.parametrize("module, argv", [("numba", ["simulate", "--no-figures", "--out", "never"]),

@@ -40,10 +40,15 @@ def test_a_full_disk_names_the_file(tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("sig, status", [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
-def test_a_signal_mid_run_leaves_nothing(tmp_path, sig, status):
-    """The signal is sent once the run writes rows (a 40 s run at dt = 0.001 s), however long the start-up
-    takes on a loaded machine; the run stops with the signal's status and its one line, leaving nothing."""
+@pytest.mark.parametrize("sig, status, line, twice", [(signal.SIGTERM, 143, "error: terminated", False),
+                                                      (signal.SIGINT, 130, "error: interrupted", False),
+                                                      (signal.SIGINT, 130, "error: interrupted", True),
+                                                      (signal.SIGTERM, 143, "error: terminated", True)])
+def test_a_signal_mid_run_exits_with_its_status_and_leaves_nothing(tmp_path, sig, status, line, twice):
+    """The contract of roadheader.cli: once main runs, the first SIGINT/SIGTERM is the exit status 130/143 after
+    one error line, and a second one (a double Ctrl-C) does not cut the cleanup short or kill the process by
+    the signal.  The signal is sent once the run writes rows (a 40 s run at dt = 0.001 s), however long the
+    start-up takes on a loaded machine; the run leaves nothing."""
     out = tmp_path / "o"
     proc = subprocess.Popen([sys.executable, "-m", "roadheader", "simulate", "-m", "transverse-72", "--dt", "0.001",
                              "--no-figures", "--out", str(out)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
@@ -55,13 +60,16 @@ def test_a_signal_mid_run_leaves_nothing(tmp_path, sig, status):
         assert proc.poll() is None, f"the run ended (status {proc.returncode}) before the signal could be sent"
         assert writing(tmp_path), f"the run wrote nothing in {START_TIMEOUT:.0f} s"
         proc.send_signal(sig)
+        if twice:
+            time.sleep(0.01)
+            proc.send_signal(sig)
         _, err = proc.communicate(timeout=START_TIMEOUT)
     finally:
         if proc.poll() is None:
             proc.kill()
             proc.communicate()
-    assert proc.returncode == status and err.strip().endswith(("error: terminated", "error: interrupted")), err
-    assert list(tmp_path.iterdir()) == []
+    assert proc.returncode == status and err.strip().splitlines()[-1] == line, err
+    assert "Traceback" not in err and list(tmp_path.iterdir()) == []
 
 
 def test_what_a_killed_run_left_is_removed_by_the_next(capsys, tmp_path):
