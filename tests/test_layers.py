@@ -37,7 +37,7 @@ LEAVES = ("cli", "runs", "viz", "sweeps")
 
 @cache
 def graph() -> grimp.ImportGraph:
-    return grimp.build_graph(ROOT, include_external_packages=False)
+    return grimp.build_graph(ROOT, include_external_packages=False, cache_dir=None)  # no cache beside the package
 
 
 def component(module: str) -> str:

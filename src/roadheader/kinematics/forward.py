@@ -37,6 +37,7 @@ from ..model.machine import Machine
 from ..model.rotations import wrap_angle
 from . import kernel
 from .chain import HEAD, LinkMotion, link_motion
+from .layout import BODIES, L_Y, LINK, LOOP
 from .loop import (
     SOLVERS, LoopState, Solver, loop_state, singular_error, singular_ratio, theta2_newton, unreachable_error,
 )
@@ -205,7 +206,7 @@ class ForwardResult:
 
 #: Bound per state name (mm, rad, per s, per s^2): the rack's H by length, its angle rows follow.
 _BOUND = dict(zip(STATE_ORDER, kernel.STATE_BOUNDS))
-_BOUND.update(dict(zip(SLEW_RACK, kernel.STATE_BOUNDS[3:6])))
+_BOUND.update(dict(zip(SLEW_RACK, kernel.STATE_BOUNDS[L_Y:L_Y + 3])))
 
 
 def _check_states(machine: Machine, s: States, issues: list) -> States:
@@ -335,8 +336,8 @@ def _compiled(machine: Machine, s: States, solver: Solver, threads: int, out: Pi
         theta2 = np.ascontiguousarray(theta2_newton(g, s.l_Y, issues=issues), dtype=np.float64)
     if out is None:
         out = PickMotion(np.empty((n, p, 3)), np.empty((n, p, 3)), np.empty((n, p, 3)))
-    links = np.empty((n, 6, kernel.LINK_SIZE))
-    loop = np.empty((kernel.LOOP_ROWS, n))
+    links = np.empty((n, BODIES.size, LINK.size))
+    loop = np.empty((LOOP.size, n))
     flags = np.empty(n, dtype=np.int8)
     flagged = kernel.run(model.geo, values, model.r1, theta2, threads, links, out.position, out.velocity,
                          out.acceleration, loop, flags)

@@ -51,7 +51,7 @@ from ..model import bounds
 from ..model.geometry import Geometry
 from .layout import (
     ACCELERATION, ALPHA, ALPHA1, ALPHA3, BARREL, BOOM, GEOMETRY, G_A, G_BOUNDS, G_BRANCH, G_COS_PHI, G_D, G_HI,
-    G_LIMIT_L_S, G_LIMIT_L_Y, G_LIMIT_THETA1, G_LO, G_L_J, G_L_Z, G_R2, G_R3, G_R4, G_SIN_PHI, HEAD, LINK, LOOP,
+    G_LIMIT_L_S, G_LIMIT_L_Y, G_LIMIT_THETA1, G_LO, G_L_J, G_L_Z, G_R2, G_R3, G_R4, G_SIN_PHI, HEAD,
     LOOP_ALPHA2, LOOP_ALPHA4, LOOP_B1, LOOP_DTHETA2, LOOP_DTHETA4, LOOP_OMEGA2, LOOP_OMEGA4, LOOP_THETA2,
     LOOP_THETA4, L_S, L_S_DDOT, L_S_DOT, L_Y, L_Y_DDOT, L_Y_DOT, OMEGA, OMEGA1, OMEGA3, ORIGIN, ROD, ROTATION,
     SLEEVE, THETA1, THETA3, TURNTABLE, VELOCITY,
@@ -61,8 +61,8 @@ from .loop import SINGULAR_TOLERANCE
 OK, UNREACHABLE, SINGULAR, INVALID = 0, 1, 2, 4
 #: Unsigned index constants: numba checks every signed array index for a negative value (wraparound).
 U1, U2, U3 = np.uint64(1), np.uint64(2), np.uint64(3)
-#: The sizes of the packed arrays (:mod:`~roadheader.kinematics.layout`).
-LINK_SIZE, LOOP_ROWS, GEO_SIZE = LINK.size, LOOP.size, GEOMETRY.size
+#: The geometry vector's length, a compile-time constant for ``to_fixed_tuple``.
+GEO_SIZE = GEOMETRY.size
 #: Bound per state row (:data:`~roadheader.kinematics.layout.STATES`: angle, rate, acceleration of slew, lift,
 #: sleeve, head).
 STATE_BOUNDS = np.array([bounds.MAX_ANGLE, bounds.MAX_ANGULAR_RATE, bounds.MAX_ANGULAR_ACCEL,

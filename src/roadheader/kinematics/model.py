@@ -20,6 +20,7 @@ from ..model.machine import Machine
 from ..model.values import cached, frozen
 from . import kernel
 from .chain import LinkMotion
+from .layout import BODIES, L_S, L_Y, LINK, LOOP, THETA1
 from .results import PickMotion
 
 
@@ -47,11 +48,12 @@ class Model:
         # Per state row (STATE_ORDER), the values that pass every check: the physical bounds and [limits].
         # Two versions: the slew given as theta1, and as H (whose bounds are the length's, over rho).
         lo, hi = -kernel.STATE_BOUNDS.copy(), kernel.STATE_BOUNDS.copy()
-        for row, (a, b) in zip((3, 6, 0), limits):
+        for row, (a, b) in zip((L_Y, L_S, THETA1), limits):
             lo[row], hi[row] = max(lo[row], a), min(hi[row], b)
         rack_lo, rack_hi = lo.copy(), hi.copy()
-        rack_lo[:3] = np.maximum(lo[:3], -kernel.STATE_BOUNDS[3:6] / machine.geometry.pinion_radius)
-        rack_hi[:3] = np.minimum(hi[:3], kernel.STATE_BOUNDS[3:6] / machine.geometry.pinion_radius)
+        slew, length = slice(THETA1, THETA1 + 3), kernel.STATE_BOUNDS[L_Y:L_Y + 3]  # a stroke's bounds
+        rack_lo[slew] = np.maximum(lo[slew], -length / machine.geometry.pinion_radius)
+        rack_hi[slew] = np.minimum(hi[slew], length / machine.geometry.pinion_radius)
         put("state_range", {"theta1": (frozen(lo[:, None]), frozen(hi[:, None])),
                             "H": (frozen(rack_lo[:, None]), frozen(rack_hi[:, None]))})
 
@@ -101,8 +103,8 @@ class Data:
         put("model", model)
         put("n_states", n)
         buffers = {"states": np.zeros((12, n)), "position": np.empty((n, p, 3)), "velocity": np.empty((n, p, 3)),
-                   "acceleration": np.empty((n, p, 3)), "links": np.empty((n, 6, kernel.LINK_SIZE)),
-                   "loop": np.empty((kernel.LOOP_ROWS, n)), "flags": np.empty(n, dtype=np.int8)}
+                   "acceleration": np.empty((n, p, 3)), "links": np.empty((n, BODIES.size, LINK.size)),
+                   "loop": np.empty((LOOP.size, n)), "flags": np.empty(n, dtype=np.int8)}
         for k, v in buffers.items():
             put(k, v)
         # The kernel's arguments: views of the buffers (and of the model's arrays) that only this object holds.
