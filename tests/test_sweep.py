@@ -165,7 +165,8 @@ def test_dask_scheduler_and_worker_processes(cluster, tmp_path):
     local = rh.sweep(path, cluster)
     sched = tmp_path / "scheduler.json"
     dask = [sys.executable, "-m", "distributed.cli.dask_scheduler"]
-    procs = [subprocess.Popen(dask + ["--port", "0", "--no-dashboard", "--scheduler-file", str(sched)],
+    procs = [subprocess.Popen(dask + ["--host", "127.0.0.1", "--port", "0", "--no-dashboard",  # loopback only
+                               "--scheduler-file", str(sched)],
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
     try:
         for _ in range(200):
@@ -174,7 +175,7 @@ def test_dask_scheduler_and_worker_processes(cluster, tmp_path):
             time.sleep(0.05)
         for _ in range(2):
             procs.append(subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", "--scheduler-file",
-                                           str(sched), "--nthreads", "1", "--no-dashboard"],
+                                           str(sched), "--host", "127.0.0.1", "--nthreads", "1", "--no-dashboard"],
                                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
         from distributed import Client
 

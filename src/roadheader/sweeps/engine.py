@@ -134,7 +134,7 @@ def connect(workers: int | None = None, scheduler: str | None = None, scheduler_
                              f"{one_line(str(exc))}", key="scheduler") from None
     n = workers or os.cpu_count() or 1
     with _children_ignore_sigint():
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address="127.0.0.1:0",
                                silence_logs=logging.ERROR)
     client = None
     try:
