@@ -383,3 +383,27 @@ def test_a_head_past_the_line_pulls_its_setpoint_inside_and_drops_the_integral_t
     inside.update(Reading(0.0, dict(zip(("H", "l_Y", "l_S"), ref))))
     kept = np.array([50.0, -20.0, 0.0])
     assert (inside.clamp(ref, kept, (0.1, 0.1, 0.1)) == ref).all() and kept[0] == 50.0
+
+
+def test_the_removal_profile_is_the_envelope_cap_beyond_the_face():
+    """The head's envelope at one pose (H = 0: its axis along z) placed 60 mm into a planar face: the dexel sweep's
+    volume against the closed-form integral over the head's stations of the circular segments beyond the face."""
+    from roadheader.control.removal import head_profiles, removal_profile
+    from roadheader.planning.workspace import head_centre
+
+    strokes = np.array([[0.0, 1900.0, 1800.0]] * 2)
+    o3 = head_centre(BASE, *strokes[:1].T)[0]
+    heads = head_profiles(BASE, 1.0)
+    face_x = o3[0] + max(rho.max() for _, rho in heads) - 60.0
+    exact = 0.0
+    for a, rho in heads:
+        d = np.clip(o3[0] + rho - face_x, 0.0, None)
+        segment = rho ** 2 * np.arccos(1 - d / rho) - (rho - d) * np.sqrt(2 * rho * d - d ** 2)
+        exact += float(np.sum(0.5 * (segment[1:] + segment[:-1]) * np.diff(a)))
+    errors = []
+    for cell in (20.0, 10.0, 5.0):
+        prof = removal_profile(BASE, np.array([0.0, 1.0]), strokes, face_x, cell=cell)
+        errors.append(prof.volume[0] / exact - 1)
+        assert prof.rate.max() == pytest.approx(0.0, abs=1e-6 * exact)         # standing still it removes nothing
+    # each cell takes the largest front over its width: over by O(cell) (measured 5.4, 3.6, 1.0 %), converging
+    assert errors[0] > errors[1] > errors[2] > 0 and errors[2] < 0.02, errors

@@ -37,6 +37,7 @@ from ..planning.workspace import head_centre, outline_circles
 from .governor import Governor, GovernorOptions
 from .guard import Guard, GuardOptions, SensorModel
 from .interface import MachineLink, PlantLink
+from .removal import removal_profile
 from .servo import AXES, ControlGains, Servo, check_gains
 
 #: The default web: this fraction of the head's largest tip radius (a transverse head sumps up to about its
@@ -305,7 +306,9 @@ def run_cycle(machine: Machine, rock: Rock, path: Path, section: Section, pose: 
     x0 = model.start(**start)
     check_gains(gains, model, x0, int(round(control.sensors.delay / gains.period)))
     servo = Servo.of(gains, model, x0)
-    governor = Governor(machine, control.governor, gains.period, servo.areas)
+    removal = (removal_profile(machine, path.tau, path.ref, rock.face_x, (path.sump_end,))
+               if control.governor.lookahead > 0 else None)
+    governor = Governor(machine, control.governor, gains.period, servo.areas, removal)
     guard = Guard(machine, section, pose, control.guard, control.sensors, gains.period)
     limit = TIMEOUT_FACTOR * path.end + 60.0 if timeout is None else checks.real(timeout, "timeout", unit="s",
                                                                                   lo=0.0, lo_open=True, hi=1e6)
@@ -335,7 +338,7 @@ def _cycle(link: MachineLink, path: Path, servo: Servo, governor: Governor, guar
         reading = link.read()
         y = np.array([reading.values[k] for k in AXES])
         force = servo.forces(reading.values)
-        s_gov = governor.update(reading, force)
+        s_gov = governor.update(reading, force, tau)
         s_guard = guard.limit(reading, path, tau)
         s = min(s_gov, s_guard)
         ref, rate = path.at(tau)

@@ -33,6 +33,14 @@ power above the pull-out power, a chamber above its limit (the lift's ``cylinder
 and a full window's mean above the installed power (by ``P_set / P_m``; the window is emptied, so the next such cut
 waits for a window that saw this one's effect).  A new kind of feed (:meth:`Governor.restart`) empties the window
 too: the sump's load says nothing of the traverse's.
+
+The forecast (``lookahead`` > 0 s; off by default): with the path's removal rates ``q(tau)`` (mm^3 per s of path
+time, :mod:`~roadheader.control.removal`: the head's envelope swept along the path against the face, what the plan
+and the guidance scan give), the window's mean power over the removal the factor asked, ``P_m / mean(s q)``, is the
+rock's specific energy as measured, and ``P_ahead = P_m s q_ahead / mean(s q)`` (``q_ahead`` the largest ``q`` over
+the next ``s lookahead`` s of path, within the same kind of feed) the window's mean power the path asks ahead at the
+present factor.  It stands for ``P_m`` in the ratio (never below it), and a forecast above the installed power cuts
+``s`` at once by ``P_set / P_ahead``: the governor slows before the head's engagement grows, not a window after.
 """
 
 from __future__ import annotations
@@ -45,6 +53,7 @@ from .. import checks
 from ..errors import InputError
 from ..model.machine import Machine
 from .interface import Reading
+from .removal import RemovalProfile
 
 
 @dataclass(frozen=True)
@@ -62,7 +71,11 @@ class GovernorOptions:
     kind of feed (the traverse after the sump) starts from at most (0.5: the sump's factor says nothing of the
     traverse's load; measured on transverse-72's test traverse, 0.1 took 5 s to climb back in sandstone-60, the
     power not falling with the feed at first as the sump's last millimetres are still being cut, and 1.0 entered
-    limestone-100 without a stall, the hard cuts catching the entry)."""
+    limestone-100 without a stall, the hard cuts catching the entry); ``lookahead`` s the forecast's horizon (module
+    docstring; 0: none.  Measured on the test traverse, 0.5 s: the time over the installed power in limestone-100
+    0.69 -> 0 s, its cycle 29.6 -> 37.2 s, its mean power while cutting 67 -> 59 %: the specific energy measured in
+    the sump (thin chips: 3.3-3.8 times the traverse's in the plant) overstates the traverse's, so the forecast is
+    conservative; not the default)."""
 
     power: float = 0.8
     peak: float = 0.7
@@ -72,13 +85,15 @@ class GovernorOptions:
     tau: float = 0.05
     s_min: float = 0.01
     s_restart: float = 0.5
+    lookahead: float = 0.0
 
     def __post_init__(self):
         if self.window is not None:
             object.__setattr__(self, "window", checks.real(self.window, "control.governor.window", unit="turns",
                                                            lo=0.01, hi=20.0))
         for name, lo, hi in (("power", 0.05, 1.0), ("peak", 0.05, 1.0), ("load", 0.05, 1.0), ("gain", 1e-3, 100.0),
-                             ("tau", 0.0, 10.0), ("s_min", 1e-4, 1.0), ("s_restart", 1e-4, 1.0)):
+                             ("tau", 0.0, 10.0), ("s_min", 1e-4, 1.0), ("s_restart", 1e-4, 1.0),
+                             ("lookahead", 0.0, 100.0)):
             object.__setattr__(self, name, checks.real(getattr(self, name), f"control.governor.{name}", unit="",
                                                        lo=lo, hi=hi))
 
@@ -93,9 +108,11 @@ def window_samples(machine: Machine, window: float | None, period: float) -> int
 class Governor:
     """The speed factor of ``machine`` (module docstring), stepped once per controller period ``period`` s."""
 
-    def __init__(self, machine: Machine, options: GovernorOptions, period: float, areas: np.ndarray):
+    def __init__(self, machine: Machine, options: GovernorOptions, period: float, areas: np.ndarray,
+                 removal: RemovalProfile | None = None):
         """``areas`` ``(3, 2)`` mm^2: the cap and rod sides of slew, lift and sleeve (:class:`~roadheader.control.
-        servo.Servo`)."""
+        servo.Servo`); ``removal`` the path's removal rates (:mod:`~roadheader.control.removal`; None: no
+        forecast)."""
         drives = machine.actuators.drives
         if drives.power_at_head is None or not drives.head_speeds:
             raise InputError(f"machine {machine.name!r} has no [drives] head_power and head_speeds: the governor "
@@ -114,32 +131,49 @@ class Governor:
         self._a = 1.0 - np.exp(-period / options.tau) if options.tau > 0 else 1.0
         n = window_samples(machine, options.window, period)
         self._P, self._Pf, self._p = np.zeros(n), np.zeros(n), np.zeros(n)   # the window's samples, a ring
-        # (_p: the largest of the cylinders' loads)
+        # (_p: the largest of the cylinders' loads; _Q: the removal rate the speed factor asked, s q)
+        self._Q = np.zeros(n)
         self._i, self._n = 0, 0
+        self.removal = removal
 
     def restart(self) -> None:
         """A new kind of feed begins: from at most ``s_restart``, the window emptied."""
         self.s = min(self.s, self.options.s_restart)
         self._i = self._n = 0
 
-    def update(self, reading: Reading, force: np.ndarray) -> float:
-        """The speed factor for the next period, from ``reading`` and the cylinders' forces ``force`` ``(3,)`` N
-        (:meth:`~roadheader.control.servo.Servo.forces` of it)."""
+    def forecast(self, tau: float, P_m: float, w: slice) -> float:
+        """The window's mean power (kW) the path asks ahead of path time ``tau`` at the present factor: the largest
+        removal rate within the next ``lookahead`` s at ``s``, ``q_ahead``, times the rock's specific energy as
+        measured over the window, ``P_m / mean(s q)`` (module docstring); ``P_m`` when the window saw no removal."""
+        done = self._Q[w].mean()
+        if done <= 0.0:
+            return P_m
+        return P_m * self.s * self.removal.peak(tau, tau + self.s * self.options.lookahead) / done
+
+    def update(self, reading: Reading, force: np.ndarray, tau: float | None = None) -> float:
+        """The speed factor for the next period, from ``reading``, the cylinders' forces ``force`` ``(3,)`` N
+        (:meth:`~roadheader.control.servo.Servo.forces` of it) and the path time ``tau`` s of the setpoint (for the
+        forecast of the load, with a ``removal`` profile)."""
         v, o = reading.values, self.options
         self.P_f += self._a * (v["P_motor"] - self.P_f)
         p = np.array([v[f"p_{side}_{X}"] for X in "HYS" for side in "ab"])
         i = self._i
         load = np.where(force >= 0, force / self.stall[:, 0], -force / self.stall[:, 1]).max()
+        forecast = self.removal is not None and tau is not None
         self._P[i], self._Pf[i], self._p[i] = v["P_motor"], self.P_f, load
+        self._Q[i] = self.s * self.removal.at(tau) if forecast else 0.0
         self._i, self._n = (i + 1) % self._P.size, min(self._n + 1, self._P.size)
         w = slice(0, self._n)
         P_m = self._P[w].mean()
-        r = min(self.P_set / max(P_m, 1e-9), self.P_peak / max(self._Pf[w].max(), 1e-9),
+        P_ahead = max(self.forecast(tau, P_m, w), P_m) if forecast else P_m
+        r = min(self.P_set / max(P_ahead, 1e-9), self.P_peak / max(self._Pf[w].max(), 1e-9),
                 o.load / max(self._p[w].max(), 1e-9))
         over = min(self.pullout / max(self.P_f, 1e-9), (self.p_limit / np.maximum(p, 1e-9)).min())
         if self._n == self._P.size and P_m > self.installed:
             over = min(over, self.P_set / P_m)
             self._i = self._n = 0
+        elif P_ahead > self.installed:                  # the path ahead asks more than the motor has: slow now
+            over = min(over, self.P_set / P_ahead)
         if over < 1.0:
             self.s *= over
         else:

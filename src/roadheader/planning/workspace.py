@@ -97,7 +97,7 @@ def outline_circles(machine: Machine) -> np.ndarray:
 def _outline_circles(machine: Machine) -> np.ndarray:
     r1 = tip_circles(machine).r1
     keep = []
-    for side in _sides(r1[:, 2]):
+    for side in head_sides(r1[:, 2]):
         pts = sorted(zip(r1[side, 2], r1[side, 0]))
         hull: list[tuple[float, float]] = []
         for p in pts:                                   # monotone chain, upper part
@@ -139,7 +139,7 @@ def convex_hulls(points: np.ndarray) -> np.ndarray:
     return shapely.convex_hull(shapely.linestrings(np.ascontiguousarray(points)))
 
 
-def _sides(z: np.ndarray) -> list[np.ndarray]:
+def head_sides(z: np.ndarray) -> list[np.ndarray]:
     """Masks of the circles of each head from their axial positions ``z``: right (z >= 0), then left."""
     right = z >= 0
     return [mask for mask in (right, ~right) if mask.any()]
@@ -151,7 +151,7 @@ def side_hull_vertices(machine: Machine, H, l_Y, l_S, view=face_view, heading: f
     ``(n_poses, M, 2)`` in ``view`` (padded by repeating the last vertex); ``samples`` points per circle."""
     pts = view(tip_points(machine, H, l_Y, l_S, samples), heading)      # (n_poses, K, n_circles, 2)
     return [_vertices(convex_hulls(pts[:, :, side].reshape(len(pts), -1, 2)))
-            for side in _sides(outline_circles(machine)[:, 1])]
+            for side in head_sides(outline_circles(machine)[:, 1])]
 
 
 def outlines(machine: Machine, H, l_Y, l_S, view=face_view, heading: float = 0.0,
