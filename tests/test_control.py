@@ -145,31 +145,30 @@ def test_gains_that_make_the_loop_unstable_are_refused_with_one_line():
         ControlGains(damping=(0.1, -0.2, 0.0))
 
 
-def traverse(rock_name: str, web: float = 60.0):
-    """A sump of ``web`` mm, then a 300 mm slew at the plan's 37.5 mm/s, governed (the section far away)."""
+def traverse(rock_name: str, web: float = 60.0, sump_rate: float = 10.0):
+    """A sump of ``web`` mm at ``sump_rate`` mm/s, then a 300 mm slew at the plan's 37.5 mm/s, governed (the section
+    far away)."""
     start = np.array([-300.0, 1900.0, 1700.0])
     rock = dataclasses.replace(rh.load_rock(rock_name), face_x=head_front(BASE, *start[:2], start[2] + APPROACH))
     section = rh.load_section("rect-4.5x3.5")
     pose = Pose.of_section(section_floor(BASE, section), 0.0, 0.0)
-    return run_cycle(BASE, rock, Path.traverse(start, web, 0.0, 37.5, 10.0), section, pose)
+    return run_cycle(BASE, rock, Path.traverse(start, web, 0.0, 37.5, sump_rate), section, pose)
 
 
 @pytest.mark.slow
 def test_the_governor_holds_the_head_power_and_hard_rock_takes_longer():
-    soft, hard = traverse("sandstone-60"), traverse("limestone-100")
-    for c in (soft, hard):
+    # soft_fast: sandstone-60 with the sump's rate (a ceiling: the governor holds the sump too) doubled
+    soft, hard, soft_fast = traverse("sandstone-60"), traverse("limestone-100"), traverse("sandstone-60", sump_rate=20.0)
+    for c in (soft, hard, soft_fast):
         s = c.summary
         assert np.isnan(s["stalled_at"]) and not c.warnings              # at 37.5 mm/s open loop it would stall
         # the issue's targets: above the installed power (its mean over a turn of the head) under 1 % of the cycle,
         # and at least 60 % of it on average while cutting -- or, where the rock asks less than that at the plan's
-        # own rates (sandstone: the sump at its 10 mm/s, the slew at s ~ 0.9), the cycle at the plan's pace
-        # not yet in limestone-100: entering the rock, the sump's power grows with the head's engagement faster
-        # than the window's mean follows, and the turn mean stands above the installed power for 0.72 s of 29.1
-        # (2.5 %); a shorter window or a higher gain takes that away but lifts p_Y over its 25 MPa (docs/guides/control.md)
-        bound = 0.01 if c is soft else 0.03
-        assert s["time_over_power"] < bound * s["cycle_time"], s
+        # own rates (sandstone with the sump at 10 mm/s: a third of its cutting time is the sump, whose thin chips
+        # ask 3.8 times the traverse's energy per m^3 and stay under 64 % of the power), the cycle at the plan's pace
+        assert s["time_over_power"] < 0.01 * s["cycle_time"], s
         assert (s["power_mean_cutting"] >= 0.6 * s["power_installed"]
-                or s["cycle_time"] < 1.15 * s["plan_time"]), s
+                or (c is soft and s["cycle_time"] < 1.15 * s["plan_time"])), s
         # where the governor holds the feed (the traverse after the sump), the mean power is its own
         tab = c.table
         slewing = ((tab["tau"] > c.path.sump_end) & (tab["tau"] < c.path.end)).to_numpy()

@@ -34,7 +34,7 @@ and a full window's mean above the installed power (by ``P_set / P_m``; the wind
 waits for a window that saw this one's effect).  A new kind of feed (:meth:`Governor.restart`) empties the window
 too: the sump's load says nothing of the traverse's.
 
-The forecast (``lookahead`` > 0 s; off by default): with the path's removal rates ``q(tau)`` (mm^3 per s of path
+The forecast (``lookahead`` s > 0): with the path's removal rates ``q(tau)`` (mm^3 per s of path
 time, :mod:`~roadheader.control.removal`: the head's envelope swept along the path against the face, what the plan
 and the guidance scan give), the window's mean power over the removal the factor asked, ``P_m / mean(s q)``, is the
 rock's specific energy as measured, and ``P_ahead = P_m s q_ahead / mean(s q)`` (``q_ahead`` the largest ``q`` over
@@ -71,11 +71,14 @@ class GovernorOptions:
     kind of feed (the traverse after the sump) starts from at most (0.5: the sump's factor says nothing of the
     traverse's load; measured on transverse-72's test traverse, 0.1 took 5 s to climb back in sandstone-60, the
     power not falling with the feed at first as the sump's last millimetres are still being cut, and 1.0 entered
-    limestone-100 without a stall, the hard cuts catching the entry); ``lookahead`` s the forecast's horizon (module
-    docstring; 0: none.  Measured on the test traverse, 0.5 s: the time over the installed power in limestone-100
-    0.69 -> 0 s, its cycle 29.6 -> 37.2 s, its mean power while cutting 67 -> 59 %: the specific energy measured in
-    the sump (thin chips: 3.3-3.8 times the traverse's in the plant) overstates the traverse's, so the forecast is
-    conservative; not the default)."""
+    limestone-100 without a stall, the hard cuts catching the entry); ``lookahead`` s of machine time, the forecast's
+    horizon (module docstring; 0: none).  Measured on the test traverse (tests/test_control.py, 60 mm sump at 10
+    mm/s, 300 mm slew), 0 -> 0.5 s: limestone-100's time over the installed power (turn mean) 0.69 -> 0 s, its cycle
+    29.6 -> 33.4 s, its mean power while cutting 67 -> 62.5 %, its lift pressure peak 25.0 -> 22.7 MPa; sandstone-60
+    0 -> 0 s, 18.0 -> 18.3 s, 56 %.  Longer horizons are faster in limestone-100 (1.25 s: 30.5 s, 66 %) but its lift
+    then rings to 24.6-25.5 MPa and 40-58 mm of tracking error (docs/guides/control.md).  The specific energy
+    measured in the sump (thin chips: 3.3-3.8 times the traverse's in the plant) overstates the traverse's, so the
+    forecast does not look across the sump's end (the removal profile's break)."""
 
     power: float = 0.8
     peak: float = 0.7
@@ -85,7 +88,7 @@ class GovernorOptions:
     tau: float = 0.05
     s_min: float = 0.01
     s_restart: float = 0.5
-    lookahead: float = 0.0
+    lookahead: float = 0.5
 
     def __post_init__(self):
         if self.window is not None:
@@ -172,7 +175,7 @@ class Governor:
         if self._n == self._P.size and P_m > self.installed:
             over = min(over, self.P_set / P_m)
             self._i = self._n = 0
-        elif P_ahead > self.installed:                  # the path ahead asks more than the motor has: slow now
+        elif self._n == self._P.size and P_ahead > self.installed:     # the path ahead asks more than the motor has
             over = min(over, self.P_set / P_ahead)
         if over < 1.0:
             self.s *= over
