@@ -25,7 +25,7 @@ import numpy as np
 
 from .. import checks
 from ..model.machine import Machine
-from ..planning.workspace import head_sides, head_centre, outline_circles
+from ..planning.workspace import head_centre, head_sides, outline_circles
 
 #: The face grid's cell, mm: a cell takes the envelope's largest front over its width, so the removal is over by
 #: O(cell) (a standing cap 60 mm deep: 5.4 % at 20 mm, 1.0 % at 5 mm; tests/test_control.py); on the test traverse
@@ -83,10 +83,10 @@ def removal_profile(machine: Machine, tau: np.ndarray, ref: np.ndarray, face_x: 
                     cell: float = CELL, step: float = STEP) -> RemovalProfile:
     """The :class:`RemovalProfile` (module docstring) of the head following the strokes ``ref`` ``(n, 3)`` (H, l_Y,
     l_S mm; piecewise linear between the path times ``tau`` ``(n,)`` s) into a planar face at ``x = face_x`` mm
-    (inertial frame), with the feed's ``breaks`` (path times), resampled every ``step`` s of path time (and at every ``tau`` but those within ``step / 1000`` of the sample
-    before)."""
+    (inertial frame), with the feed's ``breaks`` (path times), resampled every ``step`` s of path time and at every
+    ``tau`` (but those within ``step / 1000`` of the sample before)."""
     cell = checks.real(cell, "cell", unit="mm", lo=0.1, hi=1000.0)
-    step = checks.real(step, "step", unit="s", lo=1e-4, lo_open=False, hi=100.0)
+    step = checks.real(step, "step", unit="s", lo=1e-4, hi=100.0)
     tau = np.asarray(tau, dtype=float)
     fine = np.union1d(tau, np.arange(tau[0], tau[-1], step))
     fine = fine[np.concatenate(([True], np.diff(fine) > 1e-3 * step))]   # a path's joints (a sample 1e-9 s on)
