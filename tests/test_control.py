@@ -158,7 +158,8 @@ def traverse(rock_name: str, web: float = 60.0, sump_rate: float = 10.0):
 @pytest.mark.slow
 def test_the_governor_holds_the_head_power_and_hard_rock_takes_longer():
     # soft_fast: sandstone-60 with the sump's rate (a ceiling: the governor holds the sump too) doubled
-    soft, hard, soft_fast = traverse("sandstone-60"), traverse("limestone-100"), traverse("sandstone-60", sump_rate=20.0)
+    soft, hard = traverse("sandstone-60"), traverse("limestone-100")
+    soft_fast = traverse("sandstone-60", sump_rate=20.0)
     for c in (soft, hard, soft_fast):
         s = c.summary
         assert np.isnan(s["stalled_at"]) and not c.warnings              # at 37.5 mm/s open loop it would stall

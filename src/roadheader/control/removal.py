@@ -56,8 +56,9 @@ def head_profiles(machine: Machine, cell: float) -> list[tuple[np.ndarray, np.nd
 @dataclass(frozen=True)
 class RemovalProfile:
     """The removal rate along a path: ``tau`` ``(m + 1,)`` s its samples, ``volume`` ``(m + 1,)`` mm^3 removed by each
-    and those before it (the first: what the envelope at the path's start holds beyond the face), ``rate`` ``(m,)`` mm^3/s (of path time) over each interval; ``breaks`` the path times
-    where one kind of feed ends and another begins (the sump's end), which :meth:`peak` does not look across."""
+    and those before it (the first: what the envelope at the path's start holds beyond the face), ``rate`` ``(m,)``
+    mm^3/s (of path time) over each interval; ``breaks`` the path times where one kind of feed ends and another
+    begins (the sump's end), which :meth:`peak` does not look across."""
 
     tau: np.ndarray
     volume: np.ndarray
