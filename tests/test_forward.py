@@ -258,3 +258,90 @@ def test_bad_inputs_get_one_line():
               start={"l_S": 1700.0})
     with pytest.raises(OutOfBoundsError, match=r"start l_S = 2500 mm is outside its stroke \[1400, 2000\]"):
         drive(BASE, Commands(np.array([0.0]), np.zeros((1, 3))), duration=0.1, start={"l_S": 2500.0})
+
+
+def counterbalanced(machine=BASE, setting=25.0, **lift):
+    """``machine``'s lift with a counterbalance valve in each line at ``setting`` MPa (no friction, no leakage)."""
+    return ideal(variant(machine, lift=dict(counterbalance_a=setting, counterbalance_b=setting, **lift)))
+
+
+def run_from(machine, x, u, duration, dt=0.002, wrench=np.zeros(6)):
+    """The compiled integrator from state ``x`` under the commands ``u`` held: (t, states, cavitation clamps)."""
+    model = ForwardModel.of(machine)
+    n = int(round(duration / dt)) + 1
+    t = np.linspace(0.0, duration, n)
+    xs, acc, auxs = np.empty((n, hk.N_X)), np.empty((n, 4)), np.empty((n, hk.N_AUX))
+    energies, clamps, stats = np.empty((n, hk.N_E)), np.zeros(n, dtype=np.int64), np.zeros(hk.STATS.size)
+    stats[hk.S_H] = np.nan
+    status, row = hk.integrate(x.copy(), t, np.tile(np.asarray(u, dtype=float), (n, 1)), wrench, model.geo, model.par,
+                               model.mass, model.com, model.inertia, model.gravity, np.zeros(hk.WS.size),
+                               np.empty((hk.N_X, hk.N_X)), stats, np.zeros(hk.N_E), np.full(hk.N_X, np.nan), xs, acc,
+                               auxs, energies, clamps)
+    assert status == hk.STEP_OK and row == n
+    return t, xs, clamps
+
+
+def held_by_the_cap(model, l_Y=2000.0):
+    """At rest at ``l_Y`` mm, the pump's supply lost (at the tank's pressure), the rod side at the tank's pressure
+    and the cap side holding gravity alone (as a counterbalance valve leaves them)."""
+    x = model.start(0.0, l_Y, 1700.0)
+    G = model.forces(x)[1][0, 1]
+    p_t, Aa, Ab = model.par[hk.P_TANK], model.par[hk.A_A + 1], model.par[hk.A_B + 1]
+    x[hk.P0 + 3], x[hk.P0 + 2], x[hk.P0 + 6] = p_t, (G + p_t * Ab) / Aa, p_t
+    return x
+
+
+def test_a_counterbalance_valve_holds_the_boom_with_its_valve_open_and_no_pilot():
+    """The pump lost (its flow ~0), the lift's valve opened fully to lower: without counterbalance valves the cap
+    drains to tank and the boom falls (about 40 mm of l_Y in 1 s, the rod side cavitating); with them the cap
+    side's 3.6 MPa is below the setting and the rod side gives no pilot, so the boom stays."""
+    lowered = [0.0, -1.0, 0.0]
+    dead = dict(pump_flow=1e-6)
+    off = ideal(variant(**dead))
+    t, xs, clamps = run_from(off, held_by_the_cap(ForwardModel.of(off)), lowered, 1.0)
+    fall = (xs[0, hk.Q0 + 1] - xs[:, hk.Q0 + 1]).max() * 1e3
+    assert fall > 20.0 and clamps.sum() > 0
+    on = counterbalanced(variant(**dead))
+    t, xs, clamps = run_from(on, held_by_the_cap(ForwardModel.of(on)), lowered, 1.0)
+    assert np.abs(xs[:, hk.Q0 + 1] - xs[0, hk.Q0 + 1]).max() * 1e3 < 0.05 and clamps.sum() == 0
+
+
+def test_lowering_through_counterbalance_valves_against_the_orifice_law_by_hand():
+    """From the load-holding state, the valve opened u = -0.3: the rod side's pressure pilots the cap side's valve
+    fully open, and the boom lowers at the speed of the two lines, each the metering edge (``K u``) and a valve
+    (check into the rod side, the poppet out of the cap side; ``K_c``) in series, ``K_e = K u K_c / sqrt((K u)^2
+    + K_c^2)``: ``A_a v = K_e sqrt(p_a - p_t)``, ``A_b v = K_e sqrt(p_s - p_b)``, ``p_a A_a - p_b A_b = G`` give
+    ``v = K_e sqrt((G + A_b p_s - A_a p_t) / (A_a^3 + A_b^3))``; no chamber cavitates, and the valves' loss is in
+    the energy balance."""
+    m = counterbalanced()
+    model = ForwardModel.of(m)
+    u = 0.3
+    t, xs, clamps = run_from(m, held_by_the_cap(model), [0.0, -u, 0.0], 3.0)
+    assert clamps.sum() == 0 and xs[:, hk.P0 + 2:hk.P0 + 4].min() > 0.0
+    x = xs[-1]
+    G = model.forces(x)[1][:2, 1].sum()                  # gravity and the (small) velocity terms
+    h = m.actuators.hydraulics
+    Aa, Ab = (a * 1e-6 for a in h.lift.areas)
+    K = h.lift.valve_flow / 6e4 / np.sqrt(h.lift.valve_dp * MPA)
+    Kc = h.lift.counterbalance_flow / 6e4 / np.sqrt(h.lift.valve_dp * MPA)
+    Ke = K * u * Kc / np.hypot(K * u, Kc)
+    p_s, p_t = x[hk.P0 + 6], h.tank_pressure * MPA
+    v = Ke * np.sqrt((G + Ab * p_s - Aa * p_t) / (Aa**3 + Ab**3))
+    assert -x[hk.V0 + 1] == pytest.approx(v, rel=3e-3)
+    # the cap side's valve is piloted fully open: p_a + ratio p_b (over the tank) beyond setting + band
+    pa, pb = x[hk.P0 + 2] - p_t, x[hk.P0 + 3] - p_t
+    assert pa + h.lift.pilot_ratio * pb > (h.lift.counterbalance_a + h.lift.counterbalance_band) * MPA
+    # slower than the same opening without the valves, by the series loss
+    free = ideal()
+    t, ys, _ = run_from(free, held_by_the_cap(ForwardModel.of(free)), [0.0, -u, 0.0], 3.0)
+    assert -ys[-1, hk.V0 + 1] > -x[hk.V0 + 1] * 1.02
+
+
+@pytest.mark.slow
+def test_energy_balances_with_the_counterbalance_valves():
+    rng = np.random.default_rng(11)
+    m = variant(lift=dict(counterbalance_a=25.0, counterbalance_b=25.0))
+    d = drive(m, random_commands(rng, 4.0), duration=4.0)
+    e = d.energy.iloc[-1]
+    assert e["counterbalance"] > 1e2
+    assert abs(e["residual"]) < 1e-3 * e["pump"]

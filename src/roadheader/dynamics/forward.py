@@ -173,6 +173,11 @@ class ForwardModel:
         put("leak", [d.leakage * LPM / MPA for d in drives])
         put("f_coulomb", [d.friction_coulomb for d in drives])
         put("f_viscous", [d.friction_viscous / MM for d in drives])              # N s/mm -> N s/m
+        put("cb_a", [d.counterbalance_a * MPA for d in drives])
+        put("cb_b", [d.counterbalance_b * MPA for d in drives])
+        put("cb_ratio", [d.pilot_ratio for d in drives])
+        put("cb_band", [d.counterbalance_band * MPA for d in drives])
+        put("k_cb", [d.counterbalance_flow * LPM / np.sqrt(d.valve_dp * MPA) for d in drives])
         for name, value in (("p_supply", hyd.supply_pressure * MPA), ("p_tank", hyd.tank_pressure * MPA),
                             ("beta", hyd.bulk_modulus * MPA), ("p_relief", hyd.relief_pressure * MPA),
                             ("k_relief", hyd.relief_flow * LPM / (hyd.relief_override * MPA)),

@@ -72,22 +72,23 @@ PARAMS = Layout(("area_a", 3), ("area_b", 3), ("x_min", 3), ("x_max", 3), ("dead
                 ("p_supply", 1), ("p_tank", 1), ("beta", 1), ("p_relief", 1), ("k_relief", 1), ("q_pump", 1),
                 ("load_sensing", 1), ("margin", 1), ("band", 1), ("v_supply", 1), ("dp_laminar", 1), ("v_friction", 1),
                 ("k_stop", 1), ("c_stop", 1), ("rho", 1), ("motor_on", 1), ("w_sync", 1), ("t_break", 1),
-                ("s_break", 1), ("j_drive", 1), ("p_vacuum", 1))
+                ("s_break", 1), ("j_drive", 1), ("p_vacuum", 1), ("cb_a", 3), ("cb_b", 3), ("cb_ratio", 3),
+                ("cb_band", 3), ("k_cb", 3))
 (A_A, A_B, X_MIN, X_MAX, DEAD_A, DEAD_B, K_VALVE, W_VALVE, LEAK, F_COULOMB, F_VISCOUS, P_SUPPLY, P_TANK, BETA,
  P_RELIEF, K_RELIEF, Q_PUMP, LOAD_SENSING, MARGIN, BAND, V_SUPPLY, DP_LAMINAR, V_FRICTION, K_STOP, C_STOP, RHO,
- MOTOR_ON, W_SYNC, T_BREAK, S_BREAK, J_DRIVE, P_VACUUM) = PARAMS.offsets
+ MOTOR_ON, W_SYNC, T_BREAK, S_BREAK, J_DRIVE, P_VACUUM, CB_A, CB_B, CB_RATIO, CB_BAND, K_CB) = PARAMS.offsets
 #: What the right-hand side reports beside the derivatives (per state of a run): the valves' flows into the cap
 #: sides (m^3/s), the net hydraulic forces on the rods (pressures times areas less friction, N), the end stops'
 #: forces (N), the generalized forces of the rock (``Q_cut``, N and N m), the motor torque (N m), the pump's
 #: flow (m^3/s), and the powers (W) that :data:`ENERGY` integrates.
-AUX = Layout(("Q_a", 3), ("F", 3), ("F_stop", 3), ("Q_cut", 4), ("T_motor", 1), ("Q_pump", 1), ("power", 10))
+#: The energy terms (J), in the order of ``AUX`` ``power``: sources first (pump, motor), then where it goes.
+ENERGY = ("pump", "motor", "compression", "orifice", "counterbalance", "leakage", "relief", "friction", "end_stops",
+          "cutting", "return_line")
+E_PUMP, E_MOTOR, E_COMP, E_ORIFICE, E_CB, E_LEAK, E_RELIEF, E_FRICTION, E_STOPS, E_CUT, E_RETURN = range(len(ENERGY))
+N_E = len(ENERGY)
+AUX = Layout(("Q_a", 3), ("F", 3), ("F_stop", 3), ("Q_cut", 4), ("T_motor", 1), ("Q_pump", 1), ("power", N_E))
 AUX_Q_A, AUX_F, AUX_F_STOP, AUX_Q_CUT, AUX_T_MOTOR, AUX_Q_PUMP, AUX_POWER = AUX.offsets
 N_AUX = AUX.size
-#: The energy terms (J), in the order of ``AUX`` ``power``: sources first (pump, motor), then where it goes.
-ENERGY = ("pump", "motor", "compression", "orifice", "leakage", "relief", "friction", "end_stops", "cutting",
-          "return_line")
-E_PUMP, E_MOTOR, E_COMP, E_ORIFICE, E_LEAK, E_RELIEF, E_FRICTION, E_STOPS, E_CUT, E_RETURN = range(len(ENERGY))
-N_E = len(ENERGY)
 #: SDIRK2's gamma.
 GAMMA = 1.0 - math.sqrt(0.5)
 #: The most times a step whose Newton iteration fails is halved before the run stops with an error.
@@ -112,6 +113,9 @@ MM_PER_M = 1000.0
 #: smooth cavitation model (a clamp of the pressure rate, which this replaces, made the Newton iteration chatter
 #: between the two regimes and fail when a chamber touched vacuum under the boom's ringing).
 CAVITATION_BAND = 1e4
+#: The counterbalance poppet's opening is clipped to [0, 1] smoothly over this part of its travel (:func:`_line`),
+#: so that the Newton iteration sees no kink where it seats or opens fully.
+CB_SMOOTH = 0.01
 #: The mass matrix is re-read from the kernel when a stroke has moved more than this (m, or rad for theta3) since
 #: it was last: M changes over the machine's size (metres), so holding it over 0.1 um changes it by ~1e-7 of
 #: itself, far below the step's own error, and spares its re-reading within a step's Newton iterations.
@@ -135,6 +139,31 @@ def _orifice(k, u, dp, dp_l):
     """Flow of a metering edge opened ``u >= 0`` at pressure drop ``dp`` (Pa): ``k u dp / (dp^2 + dp_l^2)^(1/4)``
     (the square-root law beyond ``dp_l``, laminar below, smooth through 0)."""
     return k * u * dp / math.sqrt(math.sqrt(dp * dp + dp_l * dp_l))
+
+
+@inline
+def _line(kv, w, setting, p_c, p_pilot, dp, p_t, ratio, band, k_cb, dp_l):
+    """The metering edge (``kv`` opened ``w``) to a chamber at ``p_c`` and, where its line has one (``setting`` >
+    0, Pa), the counterbalance valve in series, at the line's drop ``dp`` (Pa, > 0 into the chamber): returns
+    ``(k, w, f)`` for :func:`_orifice` and the share ``f`` of the line's loss in the counterbalance valve.
+
+    The counterbalance valve (:class:`~roadheader.model.actuators.CylinderDrive`): its poppet opens ``x = clip(z,
+    0, 1)``, ``z = ((p_c - p_t) + ratio (p_pilot - p_t) - setting) / band`` (smoothed over
+    :data:`CB_SMOOTH`), its check ``sigma = (1 + dp / sqrt(dp^2 + dp_l^2)) / 2`` (open into the chamber), so it
+    passes ``k_c = k_cb (x + (1 - x) sigma)``; the two orifices in series with the sqrt law make one of ``k_e w
+    k_c / sqrt((k_e w)^2 + k_c^2)``, whose drop divides as ``1 / k^2``: the share ``(k_e w)^2 / ((k_e w)^2 + k_c^2)``
+    is the counterbalance valve's (no oil volume between the two: the line is short against the chamber)."""
+    if setting == 0.0:
+        return kv, w, 0.0
+    z = ((p_c - p_t) + ratio * (p_pilot - p_t) - setting) / band
+    x = _plus(z, CB_SMOOTH) - _plus(z - 1.0, CB_SMOOTH)
+    sigma = 0.5 * (1.0 + dp / math.sqrt(dp * dp + dp_l * dp_l))
+    kc = k_cb * (x + (1.0 - x) * sigma)
+    kw = kv * w
+    s2 = kw * kw + kc * kc
+    if kw * kc == 0.0:
+        return 0.0, 1.0, 0.0
+    return kw * kc / math.sqrt(s2), 1.0, kw * kw / s2
 
 
 @inline
@@ -258,26 +287,29 @@ def rhs(x, cmd, wrench, geo, par, mass, com, inertia, gravity, ws, dx, aux):
     Qact = np.zeros(4)
     supply_draw = returned = 0.0
     p_load = p_t
-    P_comp = P_orifice = P_leak = P_relief = P_friction = P_stops = 0.0
+    P_comp = P_orifice = P_cb = P_leak = P_relief = P_friction = P_stops = 0.0
     for k in range(3):
         xk, vk = x[Q0 + k], x[V0 + k]
         pa, pb, u = x[P0 + 2 * k], x[P0 + 2 * k + 1], x[U0 + k]
         Aa, Ab = par[A_A + k], par[A_B + k]
         Va = max(par[DEAD_A + k] + Aa * (xk - par[X_MIN + k]), 1e-3 * par[DEAD_A + k])
         Vb = max(par[DEAD_B + k] + Ab * (par[X_MAX + k] - xk), 1e-3 * par[DEAD_B + k])
-        kv = par[K_VALVE + k]
+        kv, w = par[K_VALVE + k], abs(u)
+        if u >= 0.0:                                    # supply -> a, b -> tank
+            dpa, dpb = p_s - pa, p_t - pb
+        else:                                           # a -> tank, supply -> b
+            dpa, dpb = p_t - pa, p_s - pb
+        ratio, band, k_cb = par[CB_RATIO + k], par[CB_BAND + k], par[K_CB + k]
+        ka, wa, fa = _line(kv, w, par[CB_A + k], pa, pb, dpa, p_t, ratio, band, k_cb, dp_l)
+        kb, wb, fb = _line(kv, w, par[CB_B + k], pb, pa, dpb, p_t, ratio, band, k_cb, dp_l)
+        Qa = _orifice(ka, wa, dpa, dp_l)                # into a
+        Qb = _orifice(kb, wb, dpb, dp_l)                # into b
+        P_orifice += Qa * dpa * (1.0 - fa) + Qb * dpb * (1.0 - fb)
+        P_cb += Qa * dpa * fa + Qb * dpb * fb
         if u >= 0.0:
-            q_in = _orifice(kv, u, p_s - pa, dp_l)          # supply -> a
-            q_out = _orifice(kv, u, pb - p_t, dp_l)         # b -> tank
-            Qa, Qb = q_in, -q_out
-            P_orifice += q_in * (p_s - pa) + q_out * (pb - p_t)
-            p_port = pa
+            q_in, q_out, p_port = Qa, -Qb, pa
         else:
-            q_out = _orifice(kv, -u, pa - p_t, dp_l)        # a -> tank
-            q_in = _orifice(kv, -u, p_s - pb, dp_l)         # supply -> b
-            Qa, Qb = -q_out, q_in
-            P_orifice += q_out * (pa - p_t) + q_in * (p_s - pb)
-            p_port = pb
+            q_in, q_out, p_port = Qb, -Qa, pb
         if u != 0.0:
             p_load = max(p_load, p_port)
         supply_draw += q_in
@@ -340,7 +372,7 @@ def rhs(x, cmd, wrench, geo, par, mass, com, inertia, gravity, ws, dx, aux):
     pw = AUX_POWER
     aux[pw + E_PUMP] = (p_s - p_t) * q_pump
     aux[pw + E_MOTOR] = T_m * x[V0 + 3]
-    aux[pw + E_COMP], aux[pw + E_ORIFICE], aux[pw + E_LEAK] = P_comp, P_orifice, P_leak
+    aux[pw + E_COMP], aux[pw + E_ORIFICE], aux[pw + E_CB], aux[pw + E_LEAK] = P_comp, P_orifice, P_cb, P_leak
     aux[pw + E_RELIEF], aux[pw + E_FRICTION], aux[pw + E_STOPS] = P_relief, P_friction, P_stops
     aux[pw + E_CUT] = P_cut
     aux[pw + E_RETURN] = p_t * (returned - q_pump)

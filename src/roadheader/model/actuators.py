@@ -207,6 +207,10 @@ LETTERS = {"slew": "H", "lift": "Y", "sleeve": "S"}
 #: Bounds of the hydraulic figures (L/min, L, Hz, MPa): beyond them a value is a typo, not a machine.
 MAX_FLOW, MAX_VOLUME, MAX_BANDWIDTH, MAX_BULK = 1e5, 1e4, 1e4, 1e5
 PUMPS = ("constant-pressure", "load-sensing")
+#: A counterbalance valve's pilot ratio (Sun Hydraulics' standard 3:1; a low ratio meters an overrunning load more
+#: stably, a high one costs less pressure) and the rise over its setting (MPa) that opens it fully (Sun's valves
+#: reseat above 85 % of the setting: about 3 MPa at a 20 MPa setting).  The largest pilot ratio taken.
+DEFAULT_PILOT_RATIO, DEFAULT_COUNTERBALANCE_BAND, MAX_PILOT_RATIO = 3.0, 3.0, 100.0
 
 
 def _checked(obj, key: str, unit: str, hi: float, lo_open: bool = True) -> None:
@@ -228,7 +232,16 @@ class CylinderDrive:
       together, so that ``V_a = dead_volume_a + A_a (x - x_min)``, ``V_b = dead_volume_b + A_b (x_max - x)``;
     - ``leakage`` L/min/MPa: internal, cap side to rod side, ``leakage (p_a - p_b)``;
     - ``friction_coulomb`` N and ``friction_viscous`` N s/mm, all cylinders together (Coulomb with a smooth zero
-      crossing, :class:`Hydraulics` ``friction_velocity``).
+      crossing, :class:`Hydraulics` ``friction_velocity``);
+    - ``counterbalance_a``, ``counterbalance_b`` MPa: the setting of a counterbalance (over-centre) valve in the
+      line to the cap or rod side, piloted by the other side's pressure (0: none, the default; the lift of
+      transverse-72 carries a pair).  Flow into the chamber passes its check freely; flow out of it passes only as
+      far as ``(p_chamber - p_t) + pilot_ratio (p_pilot - p_t)`` exceeds the setting, the poppet opening in
+      proportion over ``counterbalance_band`` MPa to ``counterbalance_flow`` L/min at ``valve_dp`` (default
+      ``valve_flow``): Sun Hydraulics' counterbalance cartridges ("pilot assist at port 3 lowers the effective
+      setting of the relief at a rate determined by the pilot ratio"; set at least 1.3 times the largest load-induced
+      pressure; standard ratios 3:1, 4.5:1, 10:1) with the spring chamber vented to tank (Sun's vented models;
+      Hopsan's HydraulicOverCenterValve has the same opening law, ``p_1 - p_ref + a_ratio p_control``).
 
     ``A_a = count pi bore^2 / 4`` and ``A_b = count pi (bore^2 - rod^2) / 4`` (mm^2) are :attr:`areas`.
     """
@@ -244,6 +257,11 @@ class CylinderDrive:
     leakage: float = 0.0
     friction_coulomb: float = 0.0
     friction_viscous: float = 0.0
+    counterbalance_a: float = 0.0
+    counterbalance_b: float = 0.0
+    pilot_ratio: float = DEFAULT_PILOT_RATIO
+    counterbalance_band: float = DEFAULT_COUNTERBALANCE_BAND
+    counterbalance_flow: float | None = None
 
     def __post_init__(self):
         object.__setattr__(self, "count", checks.integer(self.count, "count", lo=1, hi=MAX_LIFT_CYLINDERS))
@@ -256,6 +274,18 @@ class CylinderDrive:
             _checked(self, key, unit, hi, lo_open=False)
         if self.rod >= self.bore:
             raise InputError(f"rod = {self.rod:g} mm must be smaller than bore = {self.bore:g} mm", key="rod")
+        for key in ("counterbalance_a", "counterbalance_b"):
+            _checked(self, key, "MPa", MAX_PRESSURE, lo_open=False)
+        for key, unit, hi in (("pilot_ratio", "", MAX_PILOT_RATIO), ("counterbalance_band", "MPa", MAX_PRESSURE)):
+            _checked(self, key, unit, hi)
+        object.__setattr__(self, "counterbalance_flow", self.valve_flow if self.counterbalance_flow is None
+                           else self.counterbalance_flow)
+        _checked(self, "counterbalance_flow", "L/min", MAX_FLOW)
+
+    @property
+    def counterbalanced(self) -> bool:
+        """Whether a counterbalance valve sits in either line."""
+        return self.counterbalance_a > 0.0 or self.counterbalance_b > 0.0
 
     @property
     def areas(self) -> tuple[float, float]:

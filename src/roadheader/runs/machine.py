@@ -96,7 +96,10 @@ def _hydraulics_lines(h: Hydraulics | None) -> list[str]:
                      f"{fmt(b, 5)} mm^2); valve {fmt(c.valve_flow)} L/min at {fmt(c.valve_dp)} MPa per edge, "
                      f"{fmt(c.valve_bandwidth)} Hz; dead volumes {fmt(c.dead_volume_a)} / {fmt(c.dead_volume_b)} L; "
                      f"leakage {fmt(c.leakage)} L/min/MPa; friction {fmt(c.friction_coulomb)} N + "
-                     f"{fmt(c.friction_viscous)} N s/mm")
+                     f"{fmt(c.friction_viscous)} N s/mm"
+                     + (f"; counterbalance valves cap {fmt(c.counterbalance_a)} / rod {fmt(c.counterbalance_b)} MPa "
+                        f"(0: none), pilot ratio {fmt(c.pilot_ratio)}, open over {fmt(c.counterbalance_band)} MPa, "
+                        f"{fmt(c.counterbalance_flow)} L/min at {fmt(c.valve_dp)} MPa" if c.counterbalanced else ""))
     return lines
 
 

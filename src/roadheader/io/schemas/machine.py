@@ -44,7 +44,9 @@
     [hydraulics.lift]             # and [hydraulics.slew], [hydraulics.sleeve]: count, bore, rod (mm; the lift's
     valve_flow = 150.0            #   default to [dynamics]), valve_flow L/min at valve_dp MPa per edge,
     dead_volume_a = 2.0           #   valve_bandwidth Hz, dead volumes L, leakage L/min/MPa,
-    dead_volume_b = 2.0           #   friction_coulomb N, friction_viscous N s/mm
+    dead_volume_b = 2.0           #   friction_coulomb N, friction_viscous N s/mm; counterbalance_a, _b MPa
+    counterbalance_a = 25.0       #   (over-centre valves' settings, 0: none), pilot_ratio (3), counterbalance_band
+    counterbalance_b = 25.0       #   MPa (3), counterbalance_flow L/min at valve_dp (default valve_flow)
 
 ``[dynamics]`` and ``[bodies]`` make the machine's mass properties (:class:`~roadheader.model.bodies.Dynamics`:
 gravity and the bodies); the lift-cylinder keys of ``[dynamics]`` and the ``[drives]`` table make its
@@ -64,8 +66,8 @@ from pydantic import Field, model_validator
 
 from ...errors import InputError
 from ...model.actuators import (
-    DEFAULT_DRIVE_EFFICIENCY, DEFAULT_ICR_K, DEFAULT_MOTOR_BREAKDOWN, DEFAULT_MOTOR_SLIP, HYDRAULIC, Actuators,
-    CylinderDrive, Drives, Hydraulics, LiftCylinders,
+    DEFAULT_COUNTERBALANCE_BAND, DEFAULT_DRIVE_EFFICIENCY, DEFAULT_ICR_K, DEFAULT_MOTOR_BREAKDOWN, DEFAULT_MOTOR_SLIP,
+    DEFAULT_PILOT_RATIO, HYDRAULIC, Actuators, CylinderDrive, Drives, Hydraulics, LiftCylinders,
 )
 from ...model.bodies import BODY_NAMES, Dynamics, RigidBody
 from ...model.geometry import Geometry
@@ -213,6 +215,15 @@ class _CylinderDriveFile(Strict):
     leakage: float = Field(0.0, description="L/min/MPa, internal leakage from cap to rod side")
     friction_coulomb: float = Field(0.0, description="N, all cylinders together")
     friction_viscous: float = Field(0.0, description="N s/mm, all cylinders together")
+    counterbalance_a: float = Field(0.0, description="MPa, setting of a counterbalance valve in the cap-side line, "
+                                                     "piloted by the rod side (0: none)")
+    counterbalance_b: float = Field(0.0, description="MPa, setting of a counterbalance valve in the rod-side line, "
+                                                     "piloted by the cap side (0: none)")
+    pilot_ratio: float = Field(DEFAULT_PILOT_RATIO, description="the counterbalance valves' pilot ratio")
+    counterbalance_band: float = Field(DEFAULT_COUNTERBALANCE_BAND, description="MPa over the setting at which a "
+                                                                                "counterbalance valve is fully open")
+    counterbalance_flow: float | None = Field(None, description="L/min a counterbalance valve fully open passes at "
+                                                                "valve_dp (default valve_flow)")
 
 
 class _HydraulicsFile(Strict):
