@@ -1,5 +1,6 @@
 """Sections, the workspace envelope and coverage, and the cutting-path planner."""
 
+import dataclasses
 import tomllib
 from importlib import resources
 
@@ -315,3 +316,39 @@ def test_a_band_along_the_floor_into_both_corners_is_named_so_with_its_extent():
     assert floor == "floor and both its corners" and bounds == (-2250.0, -2500.0, 2250.0, -1900.0)
     assert area + small == pytest.approx(section.difference(reach).area)
     assert corner == "corner" and cbounds == (1800.0, 400.0, 2250.0, 1000.0)
+
+
+@pytest.mark.parametrize("web", [30.0, 60.0, 200.0])
+def test_the_band_a_shallow_web_cuts_against_the_picks_by_forward_kinematics(web):
+    """The face view of what the head cuts ``web`` mm deep (the web's tip circles, swept at one pose) against the
+    picks themselves over a turn of the head (forward kinematics, 0.05 deg apart): the tips deeper than the face
+    ``web`` mm behind the foremost tip span the same height, ``2 sqrt(2 r web - web^2)`` for the largest tip
+    radius r."""
+    from roadheader.planning.workspace import cut_band, swept, web_circles
+    pose = {"H": 0.0, "l_Y": 1900.0, "l_S": 1700.0}
+    theta3 = np.radians(np.arange(0.0, 360.0, 0.05))
+    tips = rh.forward(LIMITED, {**{k: np.full(theta3.size, v) for k, v in pose.items()}, "theta3": theta3})
+    p = tips.picks.position.reshape(-1, 3)
+    deep = p[p[:, 0] > p[:, 0].max() - web]
+    band = swept(web_circles(LIMITED, web), *([v] for v in pose.values()), samples=720)
+    low, high = band.bounds[1], band.bounds[3]
+    assert high - low == pytest.approx(np.ptp(deep[:, 1]), abs=2.0)
+    r = float(np.hypot(LIMITED.r1[:, 0], LIMITED.r1[:, 1]).max())
+    assert high - low == pytest.approx(float(cut_band(r, web)), abs=2.0)
+    assert cut_band(r, 2 * r) == 2 * r and cut_band(r, 0.0) == 0.0
+
+
+@pytest.mark.slow
+def test_the_pass_spacing_comes_from_the_web():
+    """rect-4.5x3.5: with a 60 mm web the passes are at most 0.8 of the band the web cuts apart (not 0.8 of the
+    head's diameter, which leaves a strip of rock between the bands standing), and more of them."""
+    from roadheader.planning.workspace import cut_band
+    section = load_section("rect-4.5x3.5")
+    r = float(np.hypot(LIMITED.r1[:, 0], LIMITED.r1[:, 1]).max())
+    levels = {}
+    for web in (None, 60.0):
+        plan = plan_section(LIMITED, section, dataclasses.replace(section.options, web=web, finish=False))
+        levels[web] = np.sort([leg.points[0, 1] for leg in plan.legs if leg.kind == "pass"])
+    assert np.diff(levels[None]).max() <= 0.8 * 2 * r + 1e-6
+    assert np.diff(levels[60.0]).max() <= 0.8 * float(cut_band(r, 60.0)) + 1e-6
+    assert len(levels[60.0]) > len(levels[None]) + 1

@@ -222,7 +222,7 @@ def place(machine: Machine, rock: Rock, section: Section, *, web: float | None =
     web = default_web(machine) if web is None else checks.real(web, "web", unit="mm", lo=0.0, lo_open=True,
                                                                hi=2000.0)
     if plan is None:
-        options = replace(section.options, standoff=control.guard.standoff)
+        options = replace(section.options, standoff=control.guard.standoff, web=web)
         if options.l_S is None and machine.limits.l_S is not None:
             options = replace(options, l_S=machine.limits.l_S[1] - END_MARGIN)
         plan = plan_section(machine, section, options)

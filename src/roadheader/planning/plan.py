@@ -6,8 +6,9 @@ where the head's clearance from the design line (:mod:`~roadheader.planning.fit`
 support against the section's edges; the strokes within ``[limits]``) is at least ``standoff``, with the
 sleeve at ``l_S``.
 
-1. **S-sweep.**  Horizontal passes cross the region at heights ``step`` apart or less, from the floor up (or
-   the roof down), alternating direction; on a pass only the slew moves (height depends on theta2 and l_S).
+1. **S-sweep.**  Horizontal passes cross the region at heights ``step`` apart or less (default 0.8 x the band
+   the head cuts at the plan's ``web``: its outline's height at full depth, ``2 sqrt(2 r web - web^2)`` at a
+   shallow web), from the floor up (or the roof down), alternating direction; on a pass only the slew moves (height depends on theta2 and l_S).
    With the finish on, the lowest and highest passes are left out: the finish traces those edges itself.
 2. **Along the line between passes.**  From the end of a pass to the start of the next, O3 follows the
    region's edge, so the head slides along the wall instead of cutting into it.
@@ -43,7 +44,7 @@ from .fit import CUT_SAMPLES, Fit, achievable
 from .plan_options import PlanOptions
 from .section import Section
 from .timing import path_moves
-from .workspace import face_view, head_centre, plan_sleeve, section_floor, swept
+from .workspace import cut_band, face_view, head_centre, plan_sleeve, section_floor, swept, web_circles
 
 #: Path samples along the face view, mm: the time law passes through them.
 STEP = 10.0
@@ -194,8 +195,9 @@ def _plan_at(section, options, fit, placed, floor, standoff) -> Plan:
                          f"{options.margin:g} mm) anywhere it can reach")
     area = max(shapely.get_parts(region), key=lambda g: g.area)
     ring = shapely.LinearRing(shapely.orient_polygons(area).exterior.coords)
-    height = 2 * fit.support_height()
-    step = options.step if options.step is not None else 0.8 * height
+    radius = fit.support_height()
+    band = 2 * radius if options.web is None else float(cut_band(radius, options.web))
+    step = options.step if options.step is not None else 0.8 * band
     lo, hi = area.bounds[1], area.bounds[3]
     n_pass = int(np.ceil((hi - lo) / step)) + 1 if hi > lo else 1
     levels = np.linspace(lo + 1e-6, hi - 1e-6, n_pass) if n_pass > 1 else np.array([(lo + hi) / 2])
@@ -339,7 +341,8 @@ def swept_cut(machine: Machine, plan: Plan, samples: int = CUT_SAMPLES):
         raise SizeError(f"plan.sample = {plan.options.sample:g} s over {s.duration:.4g} s makes {count:.3g} head "
                         f"outlines; at most {MAX_OUTLINES} (give a larger sample)", key="sample")
     act = actuator_states(s, plan.run_times(np.arange(0.0, s.duration, plan.options.sample)))
-    return swept(machine, act["H"], act["l_Y"], act["l_S"], heading=plan.heading, samples=samples)
+    head = machine if plan.options.web is None else web_circles(machine, plan.options.web)
+    return swept(head, act["H"], act["l_Y"], act["l_S"], heading=plan.heading, samples=samples)
 
 
 @dataclass(frozen=True)

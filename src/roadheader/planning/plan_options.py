@@ -33,7 +33,10 @@ class RateLimits:
 @dataclass(frozen=True)
 class PlanOptions:
     """``margin``: how far inside the design outline the head stays; ``step``: the largest height between
-    passes (None: 0.8 x the head outline's height); ``start``: "floor" (passes upwards) or "roof";
+    passes (None: 0.8 x the height of the band the head cuts, :func:`~roadheader.planning.workspace.cut_band` of its
+    largest tip radius at ``web``); ``web``: how deep the head cuts into the face, mm (None: its whole radius, the
+    face-view outline; a shallow web cuts a band ``2 sqrt(2 r web - web^2)`` high, and the plan's coverage counts
+    that band); ``start``: "floor" (passes upwards) or "roof";
     ``l_S``: the sleeve stroke while sweeping (None: the full extension, limits.l_S max); ``overcut_tolerance``: how
     far the head outline may cross the design line at any instant of the run, mm (0: never);
     ``standoff``: the clearance the path keeps from the line (+ tolerance), mm, so that the motion between
@@ -54,12 +57,15 @@ class PlanOptions:
     sample: float = 0.5
     H: RateLimits = field(default_factory=lambda: RateLimits(*PAPER_RATES["H"]))
     l_Y: RateLimits = field(default_factory=lambda: RateLimits(*PAPER_RATES["l_Y"]))
+    web: float | None = None
 
     def __post_init__(self):
         put = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 -- frozen: fields are set once, here
         put("margin", checks.real(self.margin, "margin", unit="mm", lo=0.0, hi=MAX_LENGTH))
         if self.step is not None:
             put("step", checks.real(self.step, "step", unit="mm", lo=0.0, lo_open=True, hi=MAX_LENGTH))
+        if self.web is not None:
+            put("web", checks.real(self.web, "web", unit="mm", lo=0.0, lo_open=True, hi=MAX_LENGTH))
         checks.choice(self.start, "start", ("floor", "roof"))
         if self.l_S is not None:
             put("l_S", checks.real(self.l_S, "l_S", unit="mm", lo=-MAX_LENGTH, hi=MAX_LENGTH))

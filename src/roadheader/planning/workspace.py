@@ -84,6 +84,37 @@ def _tip_circles(machine: Machine) -> Machine:
     return machine.replace(picks=Picks.explicit(tuple(map(str, range(len(r1)))), r1), head=None)
 
 
+def cut_band(radius, web):
+    """The height (mm) of the band a tip circle of ``radius`` mm cuts ``web`` mm deep into a face (the chord at that
+    depth): ``2 sqrt(2 r w - w^2)`` below the radius, the diameter ``2 r`` beyond it, none at ``w <= 0``.  Arrays
+    broadcast."""
+    r, w = np.asarray(radius, dtype=float), np.asarray(web, dtype=float)
+    d = np.clip(w, 0.0, r)
+    return 2 * np.sqrt(d * (2 * r - d))
+
+
+def web_circles(machine: Machine, web: float | None) -> Machine:
+    """The machine whose tip circles (:func:`tip_circles`) stand for what its head cuts ``web`` mm deep, measured
+    from its largest tip radius (None: the whole head): each circle of radius r at axial position z cuts
+    ``w - (r_max - r)`` deep, so its face view is the band of :func:`cut_band` there; a circle that does not
+    reach the rock is left out.  In the face view (along the boom) a tip circle is a segment of its diameter, so the
+    machine with radii of half those bands sweeps, in that view, the rock the head takes off at that web."""
+    circles = tip_circles(machine)
+    if web is None:
+        return circles
+    return cached(circles, f"web_circles {float(web)!r}", lambda c: _web_circles(c, float(web)))
+
+
+def _web_circles(circles: Machine, web: float) -> Machine:
+    r, z = circles.r1[:, 0], circles.r1[:, 2]
+    depth = web - (r.max() - r)
+    keep = depth > 0
+    if not keep.any():
+        raise InputError(f"web = {web:g} mm reaches no pick of the head", key="web")
+    r1 = np.stack([cut_band(r[keep], depth[keep]) / 2, np.zeros(keep.sum()), z[keep]], axis=-1)
+    return circles.replace(picks=Picks.explicit(tuple(map(str, range(len(r1)))), r1), head=None)
+
+
 def outline_circles(machine: Machine) -> np.ndarray:
     """The tip circles that can make the head outline: ``(n, 2)`` (r_tip, z) mm (radius and axial position),
     per head the vertices of the upper convex hull of its circles' (z, r_tip) points.

@@ -77,8 +77,10 @@ class _RateFile(Strict):
 
 class _PlanFile(Strict):
     margin: float = Field(0.0, description="how far inside the design outline the head stays, mm >= 0")
-    step: float | None = Field(None, description="largest height between passes, mm (default: 0.8 x the head "
-                                                 "outline's height)")
+    step: float | None = Field(None, description="largest height between passes, mm (default: 0.8 x the height of "
+                                                 "the band the head cuts at web)")
+    web: float | None = Field(None, description="how deep the head cuts, mm (default: its whole radius; roadheader "
+                                                "cut plans at its --web)")
     start: Literal["floor", "roof"] = Field("floor", description='"floor" (passes upwards) or "roof"')
     l_S: float | None = Field(None, description="sleeve stroke while sweeping, mm (default: the full extension, "
                                                 "limits.l_S max)")
@@ -96,7 +98,8 @@ class _PlanFile(Strict):
         rates = {k: build(lambda r=getattr(self, k): RateLimits(r.rate, r.accel), source, f"plan.{k}")
                  if getattr(self, k) is not None else RateLimits(*PAPER_RATES[k]) for k in ("H", "l_Y")}
         return build(lambda: PlanOptions(self.margin, self.step, self.start, self.l_S, self.overcut_tolerance,
-                                         self.standoff, self.finish, self.omega3, self.dt, self.sample, **rates),
+                                         self.standoff, self.finish, self.omega3, self.dt, self.sample, **rates,
+                                         web=self.web),
                      source, "plan")
 
 
