@@ -18,6 +18,7 @@ e_l_S`` = reference - stroke mm, ``tracking_error`` mm: O3 from O3 of the refere
 from __future__ import annotations
 
 import time
+from bisect import bisect_right
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -115,6 +116,9 @@ class Path:
     def __init__(self, tau: np.ndarray, ref: np.ndarray, rate: np.ndarray, sump_end: float):
         self.tau, self.ref, self.rate, self.sump_end = tau, ref, rate, float(sump_end)
         self.end = float(tau[-1])
+        # what at() reads, in the forms fastest to read one sample of (it runs several times per period): the
+        # times as floats for bisect, the setpoints and rates side by side (one interpolation)
+        self._times, self._both = tau.tolist(), np.concatenate([ref, rate], axis=1)
 
     @classmethod
     def sump_then(cls, start: np.ndarray, l_S1: float, sump_rate: float, tau: np.ndarray, ref: np.ndarray,
@@ -153,9 +157,11 @@ class Path:
 
     def at(self, tau: float) -> tuple[np.ndarray, np.ndarray]:
         """The setpoints ``(3,)`` mm and their rates ``(3,)`` mm/s (per s of path time) at ``tau``."""
-        i = int(np.clip(np.searchsorted(self.tau, tau, side="right") - 1, 0, self.tau.size - 2))
-        f = float(np.clip((tau - self.tau[i]) / (self.tau[i + 1] - self.tau[i]), 0.0, 1.0))
-        return (1 - f) * self.ref[i] + f * self.ref[i + 1], (1 - f) * self.rate[i] + f * self.rate[i + 1]
+        times = self._times
+        i = min(max(bisect_right(times, tau) - 1, 0), len(times) - 2)
+        f = min(max((tau - times[i]) / (times[i + 1] - times[i]), 0.0), 1.0)
+        both = (1 - f) * self._both[i] + f * self._both[i + 1]
+        return both[:3], both[3:]
 
 
 @dataclass

@@ -141,7 +141,7 @@ class Guard:
         self._late: deque[Reading] = deque()
         self.c, self.c_ref, self.s = np.inf, np.inf, 0.0
         self.held = False
-        self._data = self.estimator.model.create_data(1)
+        self._data = {}                  # the kinematics' buffers of reference(), by the number of setpoints
         self._rho = machine.geometry.pinion_radius
 
     def sample(self, reading: Reading) -> np.ndarray | None:
@@ -170,15 +170,20 @@ class Guard:
         self.c = self.clearance(state.o3, state.axis, self.pose, state.strokes).clearance_mm
         return self.c
 
-    def reference(self, strokes: np.ndarray) -> float:
-        """The clearance (mm) of the setpoint ``strokes`` ``(3,)`` mm (H, l_Y, l_S), exact kinematics."""
-        states = self._data.states
-        states[:, 0] = 0.0
-        states[THETA1, 0], states[L_Y, 0], states[L_S, 0], states[THETA3, 0] = (strokes[0] / self._rho, strokes[1],
-                                                                               strokes[2], 0.0)
-        forward_kinematics(self.estimator.model, self._data)
-        axis = self._data.links[0, HEAD, ROTATION:ROTATION + 9].reshape(3, 3)[:, 2]
-        return self.clearance(self._data.position[0, 0], axis, self.pose, tuple(strokes)).clearance_mm
+    def reference(self, strokes: np.ndarray):
+        """The clearances ``(n,)`` mm of the setpoints ``strokes`` ``(n, 3)`` mm (H, l_Y, l_S), exact kinematics
+        in one compiled call for the n (a period's setpoints go together); of one setpoint ``(3,)``, a float."""
+        if strokes.ndim == 1:
+            return float(self.reference(strokes[None])[0])
+        n = strokes.shape[0]
+        data = self._data.get(n) or self._data.setdefault(n, self.estimator.model.create_data(n))
+        states = data.states
+        states[:] = 0.0
+        states[THETA1], states[L_Y], states[L_S] = strokes[:, 0] / self._rho, strokes[:, 1], strokes[:, 2]
+        forward_kinematics(self.estimator.model, data)
+        axes = np.ascontiguousarray(data.links[:, HEAD, ROTATION + 2:ROTATION + 9:3])   # the rotations' third columns
+        return np.array([self.clearance(data.position[i, 0], axes[i], self.pose, tuple(strokes[i])).clearance_mm
+                         for i in range(n)])
 
     def limit(self, reading: Reading, path, tau: float) -> float:
         """The guard's limit on the speed factor (module docstring) for the period after ``reading``, the path
@@ -189,8 +194,8 @@ class Guard:
         if c == np.inf:
             self.s = 0.0                     # no estimate yet: no feed
             return 0.0
-        self.c_ref = self.reference(path.at(tau)[0])
-        w = (self.c_ref - self.reference(path.at(tau + o.probe)[0])) / o.probe
+        self.c_ref, c_probe = self.reference(np.stack([path.at(tau)[0], path.at(tau + o.probe)[0]])).tolist()
+        w = (self.c_ref - c_probe) / o.probe
         if self.held and c > o.stop + o.resume:
             self.held = False
         if w <= 0.0:
@@ -215,11 +220,8 @@ class Guard:
         if not self.c < o.stop:
             return ref
         h = GRADIENT_STEP
-        grad = np.empty(3)
-        for k in range(3):
-            step = np.zeros(3)
-            step[k] = h
-            grad[k] = (self.reference(ref + step) - self.reference(ref - step)) / (2 * h)
+        c = self.reference(np.concatenate([ref + h * np.eye(3), ref - h * np.eye(3)]))
+        grad = (c[:3] - c[3:]) / (2 * h)
         norm = float(grad @ grad)
         if norm == 0.0:
             return ref
