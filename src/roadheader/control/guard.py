@@ -164,8 +164,7 @@ class Guard:
         if z is None:
             return self.c
         t_sample = reading.t - self.sensors.delay
-        for i, value in enumerate(z):
-            self.estimator.filters.update(i, t_sample, float(value))
+        self.estimator.filters.update_rows(t_sample, z)
         state = self.estimator.at(reading.t, horizon=max(2 * self.sensors.delay, 0.05))
         self.c = self.clearance(state.o3, state.axis, self.pose, state.strokes).clearance_mm
         return self.c

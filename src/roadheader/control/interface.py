@@ -54,6 +54,13 @@ class MachineLink(ABC):
         """The cycle is over: close the valves and end the run (optional; by default nothing)."""
 
 
+#: Where the plant's state ``x`` holds :data:`SENSORS` but the motor's power (the last, from its auxiliaries), and
+#: the factor each is divided by to the sensor's unit.
+_STATE = np.array([hk.Q0, hk.Q0 + 1, hk.Q0 + 2, hk.Q0 + 3, hk.V0, hk.V0 + 1, hk.V0 + 2, hk.V0 + 3,
+                   *range(hk.P0, hk.P0 + 7)])
+_UNIT = np.array([MM, MM, MM, 1.0, MM, MM, MM, 1.0, *[MPA] * 7])
+
+
 class PlantLink(MachineLink):
     """A :class:`MachineLink` over a :class:`~roadheader.dynamics.plant.Plant` in this process (sensors exact: noise,
     quantization and delay are the sensor model's, applied by the controller's side)."""
@@ -63,16 +70,10 @@ class PlantLink(MachineLink):
 
     def read(self) -> Reading:
         p = self.plant
-        x = p.x
         r = p.records
-        aux = r.aux[r.n - 1]
-        values = {"H": x[hk.Q0] / MM, "l_Y": x[hk.Q0 + 1] / MM, "l_S": x[hk.Q0 + 2] / MM, "theta3": x[hk.Q0 + 3],
-                  "H_dot": x[hk.V0] / MM, "l_Y_dot": x[hk.V0 + 1] / MM, "l_S_dot": x[hk.V0 + 2] / MM,
-                  "omega3": x[hk.V0 + 3], "p_s": x[hk.P0 + 6] / MPA,
-                  "P_motor": aux[hk.AUX_POWER + hk.E_MOTOR] / 1e3}
-        for k, X in enumerate("HYS"):
-            values[f"p_a_{X}"], values[f"p_b_{X}"] = x[hk.P0 + 2 * k] / MPA, x[hk.P0 + 2 * k + 1] / MPA
-        return Reading(p.t, {k: float(values[k]) for k in SENSORS}, p.stalled is not None)
+        values = (p.x[_STATE] / _UNIT).tolist()
+        values.append(float(r.aux[r.n - 1, hk.AUX_POWER + hk.E_MOTOR] / 1e3))
+        return Reading(p.t, dict(zip(SENSORS, values)), p.stalled is not None)
 
     def command(self, u, duration: float) -> bool:
         steps = max(1, int(round(duration / self.plant.dt)))

@@ -278,6 +278,14 @@ class Servo:
     integral: np.ndarray = field(default_factory=lambda: np.zeros(3))
     low: np.ndarray | None = None          # the forces' low pass (N); None until the first reading
 
+    def __post_init__(self):
+        # what command() reads every period, once: the gains as arrays, the low pass's step factor, the
+        # extending and retracting gains apart
+        self._kp, self._ki = np.asarray(self.gains.kp), np.asarray(self.gains.ki)
+        self._a = 1.0 - np.exp(-2 * np.pi * self.gains.pressure_corner * self.gains.period)
+        self._g_extend, self._g_retract = self.g[:, 0].copy(), self.g[:, 1].copy()
+        self._pressures = tuple(f"p_{side}_{X}" for X in "HYS" for side in "ab")
+
     @classmethod
     def of(cls, gains: ControlGains, model: ForwardModel, x: np.ndarray) -> Servo:
         """The servo of ``model``, its pressure feedback tuned on the linearised loops at state ``x`` (SI)."""
@@ -289,19 +297,18 @@ class Servo:
     def forces(self, values: dict[str, float]) -> np.ndarray:
         """The cylinders' forces ``(3,)`` N from a reading's chamber pressures ``values["p_a_H"]`` ... ``["p_b_S"]``
         (MPa, ``N/mm^2``; :class:`~roadheader.control.interface.Reading`)."""
-        p = np.array([[values[f"p_{side}_{X}"] for side in "ab"] for X in "HYS"])
+        p = np.array([values[k] for k in self._pressures]).reshape(3, 2)
         return p[:, 0] * self.areas[:, 0] - p[:, 1] * self.areas[:, 1]
 
     def command(self, ref: np.ndarray, rate: np.ndarray, measured: np.ndarray, force: np.ndarray) -> np.ndarray:
         """Valve commands ``(3,)`` in [-1, 1] for setpoints ``ref`` (mm), their rates ``rate`` (mm/s), the
         measured strokes ``measured`` (mm) and cylinder forces ``force`` (N, :meth:`forces`), each ``(3,)``."""
-        kp, ki = np.asarray(self.gains.kp), np.asarray(self.gains.ki)
         if self.low is None:
             self.low = np.array(force, dtype=float)
         e = ref - measured
-        v = rate + kp * e + ki * self.integral - self.c * (force - self.low)
-        self.low += (1.0 - np.exp(-2 * np.pi * self.gains.pressure_corner * self.gains.period)) * (force - self.low)
-        u = v / np.where(v >= 0, self.g[:, 0], self.g[:, 1])
+        v = rate + self._kp * e + self._ki * self.integral - self.c * (force - self.low)
+        self.low += self._a * (force - self.low)
+        u = v / np.where(v >= 0, self._g_extend, self._g_retract)
         free = np.abs(u) < 1.0
         self.integral += np.where(free, e, 0.0) * self.gains.period       # held while saturated (anti-windup)
         return np.clip(u, -1.0, 1.0)

@@ -110,6 +110,11 @@ class Filters:
         array (no per-sample views: this runs for every sample)."""
         return _update(self.state, i, t, z)
 
+    def update_rows(self, t: float, z: np.ndarray) -> None:
+        """Filters ``0 .. n-1`` updated (:meth:`update`) at ``t`` (s) with the measurements ``z`` ``(n,)``: a
+        sample of several sensors at once, in one compiled call."""
+        _update_rows(self.state, t, z)
+
     def predict(self, t: float, horizon: float) -> tuple[np.ndarray, np.ndarray]:
         """Every filter predicted to ``t`` (s): ``(n, 3)`` states and their standard deviations ``(n, 3)`` (views
         of a buffer reused call after call).  The mean is carried at most ``horizon`` s past a filter's last
@@ -189,6 +194,13 @@ def _update(s, i, t, z):
         for b in range(3):
             s[i, _P + 3 * a + b] = out[a, b] + rr * k[a] * k[b]
     return innovation
+
+
+@jit()
+def _update_rows(s, t, z):
+    """Rows ``0 .. len(z) - 1`` of the filters' ``state`` to ``t`` with the measurements ``z`` (:func:`_update`)."""
+    for i in range(z.shape[0]):
+        _update(s, i, t, z[i])
 
 
 @jit()
