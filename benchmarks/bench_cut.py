@@ -7,7 +7,8 @@ Workload: transverse-72 in sandstone-60 at dt = 2 ms, the controller at 100 Hz (
 guard with its estimator), in process on one core:
 
 - full: the automatic cycle of the 4.5 x 3.5 m rectangle (rect-4.5x3.5; the plan and a 60 mm web), as far as it
-  runs (a cycle that stops early is timed over what it ran, and says so);
+  runs (a cycle that stops early is timed over what it ran, and says so); ``--prefix S``: its first S s of
+  machine time only (the cycle given up there: the same states as the whole cycle's up to S);
 - ``--short`` (what CI runs): a 20 mm sump and a 100 mm slew (about 8 s of machine time);
 - beside each: ``drive`` open loop under the commands the cycle gave (its ``u_H, u_Y, u_S`` columns), from the
   same start in the same placed rock, which steps the same states without the controller: the difference is the
@@ -28,7 +29,7 @@ import numpy as np
 
 import roadheader as rh
 from bench_kernel import machine_info
-from roadheader.control.cycle import APPROACH, Path, cut_cycle, head_front, run_cycle
+from roadheader.control.cycle import APPROACH, Path, cut_cycle, head_front, place, run_cycle
 from roadheader.dynamics.drive import drive
 from roadheader.guidance.pose import Pose
 from roadheader.planning.workspace import section_floor
@@ -41,13 +42,22 @@ def short(m, rock, section):
     return lambda: run_cycle(m, placed, path, section, Pose.of_section(section_floor(m, section), 0.0, 0.0))
 
 
+def whole(m, rock, section, prefix):
+    if prefix is None:
+        return lambda: cut_cycle(m, rock, section, web=60.0)
+    at = place(m, rock, section, web=60.0)
+    return lambda: run_cycle(m, at.rock, at.path, section, at.pose, timeout=prefix)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--short", action="store_true", help="a 20 mm sump and a 100 mm slew instead of the section")
+    ap.add_argument("--prefix", type=float, default=None, metavar="S",
+                    help="time the section's cycle over its first S s of machine time only")
     args = ap.parse_args()
     print(f"machine: {machine_info()}")
     m, rock, section = rh.load_machine("transverse-72"), rh.load_rock("sandstone-60"), rh.load_section("rect-4.5x3.5")
-    run = short(m, rock, section) if args.short else (lambda: cut_cycle(m, rock, section, web=60.0))
+    run = short(m, rock, section) if args.short else whole(m, rock, section, args.prefix)
     if not args.short:
         short(m, rock, section)()                                  # the warm-up: compile / load the kernels
     begin = time.perf_counter()
@@ -56,13 +66,15 @@ def main() -> None:
     load = os.getloadavg()[0]
     tab = cycle.table
     t_sim = float(tab["t"].iloc[-1])
-    what = "short cycle (20 mm sump, 100 mm slew)" if args.short else "rect-4.5x3.5 cycle (60 mm web)"
+    what = ("short cycle (20 mm sump, 100 mm slew)" if args.short else "rect-4.5x3.5 cycle (60 mm web)" +
+            (f", its first {args.prefix:g} s" if args.prefix is not None else ", the whole section"))
     print(f"workload: {m.name} in {rock.name}, {what}, dt 2 ms, controller at 100 Hz; load average {load:.1f} on "
           f"{os.cpu_count()} cores")
     s = cycle.summary
+    early = [w for w in cycle.warnings if args.prefix is None or not w.endswith("given up")]   # not the prefix's end
     print(f"cut (closed loop): {t_sim:.2f} s of machine time in {s['run_time']:.2f} s of the loop = "
           f"{t_sim / s['run_time']:.2f} x real time ({wall:.2f} s with planning and tables; plan's path "
-          f"{s['plan_time']:.1f} s){'; stopped early: ' + cycle.warnings[0] if cycle.warnings else ''}")
+          f"{s['plan_time']:.1f} s){'; stopped early: ' + early[0] if early else ''}")
     commands = {"t": tab["t"].to_numpy(), **{k: tab[k].to_numpy() for k in ("u_H", "u_Y", "u_S")}}
     start = {k: float(tab[k].iloc[0]) for k in ("H", "l_Y", "l_S")}
     begin = time.perf_counter()

@@ -363,6 +363,17 @@ def test_the_setpoint_decelerates_at_the_limit_and_stops_at_the_margin():
     assert np.diff(s).max() <= 0.01 / o.ramp + 1e-12
 
 
+def test_the_guards_setpoint_clearances_in_one_call_are_each_ones_alone():
+    """Guard.reference batches a period's setpoints into one kinematics call: each clearance bit for bit what the
+    setpoint gives alone, which the cycle's tests hold to the head's true clearance."""
+    section = rh.load_section("rect-4.5x3.5")
+    guard = Guard(BASE, section, Pose.of_section(section_floor(BASE, section), 0.0, 0.0), GuardOptions(), PERFECT)
+    q = np.array([[440.0, 1900.0, 1675.0], [-300.0, 1700.0, 1700.0], [0.0, 2100.0, 1650.0], [439.5, 1900.0, 1675.0]])
+    batch = guard.reference(q)
+    assert batch.shape == (4,) and batch.tolist() == [guard.reference(row) for row in q]
+    assert isinstance(guard.reference(q[0]), float) and batch[0] < batch[1]   # the first nearest the right wall
+
+
 def test_a_head_past_the_line_pulls_its_setpoint_inside_and_drops_the_integral_that_pushed_it():
     section = rh.load_section("rect-4.5x3.5")
     pose = Pose.of_section(section_floor(BASE, section), 0.0, 0.0)

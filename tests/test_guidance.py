@@ -80,6 +80,21 @@ def _white_jerk(rng, t, q):
     return np.array(out)
 
 
+def test_filters_updated_together_are_each_updated_alone():
+    """Filters.update_rows (one compiled call for a sample of several sensors) leaves, bit for bit, the state of
+    each filter updated alone (Filters.update), from a first sample on."""
+    names = ("H", "l_Y", "l_S", "theta3")
+    tune = {k: DEFAULT_TUNING[k] for k in names}
+    together, alone = Filters(names, tune), Filters(names, tune)
+    rng = np.random.default_rng(5)
+    for t in (0.0, 0.01, 0.025, 0.03):
+        z = rng.normal(100.0, 10.0, 3)
+        together.update_rows(t, z)
+        for i in range(3):
+            alone.update(i, t, float(z[i]))
+    assert np.array_equal(together.state, alone.state, equal_nan=True)
+
+
 def test_filter_follows_a_parabola_exactly_and_its_covariance_matches_its_errors():
     """Without noise a constant acceleration is tracked exactly (the model holds it); on a path drawn from its
     own model, sampled with noise at irregular times, the errors' spread is what the filter's covariance says
