@@ -9,8 +9,6 @@ head links and times (the kernel is the same, and so are the steps: tests/test_d
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from ..errors import InputError
@@ -25,19 +23,8 @@ from .surface import DEFAULT_RESOLUTION, RockSurface
 #: The wrench's slots in the kernel's state output, looked up once (Layout.slice builds the offsets on each call,
 #: which cost ~15 % of a state's cut in a closed-loop cycle).
 _WRENCH = layout.STATE.slice("wrench")
-
-
-@dataclass(frozen=True)
-class Cut:
-    """What the rock did at one state: ``wrench`` ``(6,)`` its force (N) on the picks and the moment (N m) about O3,
-    inertial; ``T3_cut`` N m, ``P_cut`` kW, ``n_cutting`` picks in rock, ``dV`` mm^3 removed in the step (as
-    :class:`~roadheader.cutting.loads.Loads`)."""
-
-    wrench: np.ndarray
-    T3_cut: float
-    P_cut: float
-    n_cutting: int
-    dV: float
+#: The state's figures a plant records after the wrench, in its order (:meth:`RockStepper.cut`).
+_FIGURES = [layout.S_T3, layout.S_P, layout.S_N_CUTTING, layout.S_DV]
 
 
 class RockStepper:
@@ -61,14 +48,18 @@ class RockStepper:
         self._per_pick = [np.empty((1, p)) for _ in range(5)]           # depth, relief, area, Fc, Fn
         self._F, self._state = np.empty((1, p, 3)), np.empty((layout.STATE.size, 1))
 
-    def cut(self, head, dt: float, final: bool) -> Cut:
+    def cut(self, head, dt: float, final: bool, row: np.ndarray) -> np.ndarray:
         """Cut the state whose head link is ``head`` ``(24,)`` (:data:`~roadheader.kinematics.layout.LINK`, mm), ``dt``
-        s after the state before (0 at the first); ``final``: it is the run's last."""
+        s after the state before (0 at the first); ``final``: it is the run's last.  What the rock did into ``row``
+        ``(10,)`` (a plant's record of the state, written in place): its wrench (6; N on the picks and N m about O3,
+        inertial), ``T3_cut`` N m, ``P_cut`` kW, ``n_cutting`` picks in rock, ``dV`` mm^3 removed in the step (as
+        :class:`~roadheader.cutting.loads.Loads`).  Returns the wrench, a copy ``(6,)``."""
         self._head[0] = head
         self._dt[0] = dt
         s = self.surface
         kernel.cut(self._head, self._dt, self.picks.records, s.cells, s.before, self._frame, self._run, self.carry,
                    *self._per_pick, self._F, self._state, bool(final))
         st = self._state[:, 0]
-        return Cut(st[_WRENCH].copy(), float(st[layout.S_T3]), float(st[layout.S_P]),
-                   int(st[layout.S_N_CUTTING]), float(st[layout.S_DV]))
+        row[:6] = st[_WRENCH]
+        row[6:] = st[_FIGURES]
+        return row[:6].copy()

@@ -154,9 +154,7 @@ class Plant:
             return
         r = self.records
         hk.head_link(r.x[i], r.accel[i], self.model.geo, self.machine.geometry.pinion_radius, self._link)
-        c = self.stepper.cut(self._link, dt, final)
-        r.cut[i, :6], r.cut[i, 6:] = c.wrench, (c.T3_cut, c.P_cut, c.n_cutting, c.dV)
-        self._wrench = c.wrench
+        self._wrench = self.stepper.cut(self._link, dt, final, r.cut[i])
 
     def _check(self, status: int, i: int) -> None:
         if status == hk.STEP_OK:
@@ -196,22 +194,22 @@ class Plant:
             r.t[i + 1:i + steps + 1], r.cmd[i:i + steps + 1] = t[1:], cmd[0]
             r.n += steps
             return True
+        r.room(steps)
+        t = np.concatenate(([now], times)).tolist()
         for k in range(steps):
-            r.room(1)
             i = r.n - 1
-            t = np.array([r.t[i], times[k]])
-            status, _ = hk.integrate(self.x, t, cmd, self._wrench, *self._args, self._ws, self._W, self._stats,
-                                     self._E, self._fx, r.x[i:i + 2], r.accel[i:i + 2], r.aux[i:i + 2],
-                                     r.energy[i:i + 2], r.clamps[i:i + 2])
+            status, _ = hk.integrate(self.x, np.array(t[k:k + 2]), cmd, self._wrench, *self._args, self._ws, self._W,
+                                     self._stats, self._E, self._fx, r.x[i:i + 2], r.accel[i:i + 2],
+                                     r.aux[i:i + 2], r.energy[i:i + 2], r.clamps[i:i + 2])
             self._check(status, i + 1)
-            r.t[i + 1], r.cmd[i] = t[1], cmd[0]
-            r.cmd[i + 1] = cmd[0]
+            r.t[i + 1] = t[k + 1]
+            r.cmd[i:i + 2] = cmd
             r.n += 1
             w3 = self.x[hk.V0 + 3]
             self._armed = self._armed or w3 > self._trip
-            stalled = self.stepper is not None and self._armed and w3 < self._trip
-            self._cut(i + 1, t[1] - t[0], final=stalled or (final and k == steps - 1))
+            stalled = self._armed and w3 < self._trip
+            self._cut(i + 1, t[k + 1] - t[k], final=stalled or (final and k == steps - 1))
             if stalled:                  # pulled out: the overload protection stops the machine
-                self.stalled = float(t[1])
+                self.stalled = t[k + 1]
                 return False
         return True
