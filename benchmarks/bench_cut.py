@@ -14,8 +14,9 @@ guard with its estimator), in process on one core:
   same start in the same placed rock, which steps the same states without the controller: the difference is the
   controller's cost.
 
-Each figure is one run after a warm-up (numba's compile or cache load excluded); the 1-minute load average is
-printed beside it (the VM's cores are shared, so compare figures within one run).
+Each figure is one run after a warm-up (numba's compile or cache load excluded), of the loops alone (wall time),
+beside the process's CPU time with the runs' set-up and tables (what a loaded machine's time-sharing leaves out);
+the 1-minute load average is printed beside it (the VM's cores are shared, so compare figures within one run).
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ import numpy as np
 
 import roadheader as rh
 from bench_kernel import machine_info
-from roadheader.control.cycle import APPROACH, Path, cut_cycle, head_front, place, run_cycle
+from roadheader.control.cycle import APPROACH, Path, head_front, place, run_cycle
 from roadheader.dynamics.drive import drive
 from roadheader.guidance.pose import Pose
 from roadheader.planning.workspace import section_floor
@@ -43,9 +44,7 @@ def short(m, rock, section):
 
 
 def whole(m, rock, section, prefix):
-    if prefix is None:
-        return lambda: cut_cycle(m, rock, section, web=60.0)
-    at = place(m, rock, section, web=60.0)
+    at = place(m, rock, section, web=60.0)           # cut_cycle's plan and placement, left out of the time
     return lambda: run_cycle(m, at.rock, at.path, section, at.pose, timeout=prefix)
 
 
@@ -60,9 +59,9 @@ def main() -> None:
     run = short(m, rock, section) if args.short else whole(m, rock, section, args.prefix)
     if not args.short:
         short(m, rock, section)()                                  # the warm-up: compile / load the kernels
-    begin = time.perf_counter()
+    begin, begin_cpu = time.perf_counter(), time.process_time()
     cycle = run()
-    wall = time.perf_counter() - begin
+    wall, cpu = time.perf_counter() - begin, time.process_time() - begin_cpu
     load = os.getloadavg()[0]
     tab = cycle.table
     t_sim = float(tab["t"].iloc[-1])
@@ -73,17 +72,19 @@ def main() -> None:
     s = cycle.summary
     early = [w for w in cycle.warnings if args.prefix is None or not w.endswith("given up")]   # not the prefix's end
     print(f"cut (closed loop): {t_sim:.2f} s of machine time in {s['run_time']:.2f} s of the loop = "
-          f"{t_sim / s['run_time']:.2f} x real time ({wall:.2f} s with planning and tables; plan's path "
-          f"{s['plan_time']:.1f} s){'; stopped early: ' + early[0] if early else ''}")
+          f"{t_sim / s['run_time']:.2f} x real time ({wall:.2f} s with the gains' check and the tables, {cpu:.2f} s "
+          f"of CPU = {t_sim / cpu:.2f} x; plan's path {s['plan_time']:.1f} s)"
+          f"{'; stopped early: ' + early[0] if early else ''}")
     commands = {"t": tab["t"].to_numpy(), **{k: tab[k].to_numpy() for k in ("u_H", "u_Y", "u_S")}}
     start = {k: float(tab[k].iloc[0]) for k in ("H", "l_Y", "l_S")}
-    begin = time.perf_counter()
+    begin, begin_cpu = time.perf_counter(), time.process_time()
     d = drive(m, commands, cycle.rock, duration=t_sim, start=start)
-    t_drive = time.perf_counter() - begin
+    t_drive, cpu_drive = d.summary["run_time_s"], time.process_time() - begin_cpu
     diff = max(float(np.abs(d.table[k].to_numpy()[:len(tab)] - tab[k].to_numpy()[:len(d.table)]).max())
                for k in ("H", "l_Y", "l_S"))
     print(f"drive (open loop, the cycle's commands): {t_sim:.2f} s in {t_drive:.2f} s = {t_sim / t_drive:.2f} x real "
-          f"time; the strokes differ from the cycle's by up to {diff:.3g} mm; the controller's share of the cycle "
+          f"time ({cpu_drive:.2f} s of CPU with its tables = {t_sim / cpu_drive:.2f} x); the strokes differ from the "
+          f"cycle's by up to {diff:.3g} mm; the controller's share of the cycle "
           f"{max(0.0, 1 - t_drive / s['run_time']):.0%}; load average {os.getloadavg()[0]:.1f}")
 
 
