@@ -11,9 +11,17 @@ built in this process; a NumPy repr among them fails the session even where a te
 scan proves itself working at start-up, and the session fails if it was switched off on the way.  Under
 pytest-xdist each worker scans its own tests and hands what it found to the controller (``workeroutput``),
 which fails the session.
+
+Kernels: under xdist the controller compiles the numba kernels once (tests/warm_kernels.py, two processes) while the
+workers start and collect, and hands out the first tests when it is done, so that no two processes compile the same
+kernel (``RH_TEST_KERNELS_WARM`` tells a nested session, and the warm-up's own children, that it is done).
 """
 
 import os
+import subprocess
+import sys
+import time
+from pathlib import Path
 
 import pytest
 from hypothesis import settings
@@ -52,6 +60,74 @@ def numpy_repr_probe():
     before = len(MESSAGES["numpy"])
     yield
     del MESSAGES["numpy"][before:]
+
+
+#: The modules' relative cost: the seconds of their tests among the 120 slowest of a whole run (2026-12-21, 2 workers,
+#: a loaded machine).  Only the order of the run depends on it (:func:`pytest_collection_modifyitems`).
+WEIGHTS = {"tests/test_sweep.py": 1025, "tests/test_control.py": 788, "tests/test_readme.py": 724,
+           "tests/test_benchmarks.py": 467, "tests/test_cut_wire.py": 393, "tests/test_view.py": 295,
+           "tests/test_section_plan.py": 276, "tests/test_docs.py": 242, "tests/test_costs_cli.py": 235,
+           "tests/test_cli.py": 209, "tests/test_guide_secure.py": 141, "tests/test_guide_opcua.py": 131,
+           "tests/test_twin.py": 126, "tests/test_calibrate.py": 117, "tests/test_outputs.py": 62,
+           "tests/test_errors.py": 58, "tests/test_cut_inputs.py": 48, "tests/test_guide_mqtt.py": 45,
+           "tests/test_derivatives.py": 45}
+
+
+@pytest.hookimpl(trylast=True)
+def pytest_collection_modifyitems(config, items):
+    """The heavy modules first, spread over the workers (longest first to the least loaded), each module's tests
+    together and in their order (its module fixtures are made once); the light modules after them, in their order.
+    xdist's worksteal hands worker k the next ``len(rest) // (workers - k)`` tests, then lets an idle worker take
+    the second half of another's queue: each worker's share starts with its heavy modules and ends with light
+    tests, so none is left with a long test while the other has nothing to do."""
+    workers = config.workerinput["workercount"] if hasattr(config, "workerinput") else 1
+    modules: dict[str, list] = {}
+    for item in items:
+        modules.setdefault(item.nodeid.split("::")[0], []).append(item)
+    shares, load = [[] for _ in range(workers)], [0.0] * workers
+    for name in sorted((m for m in modules if m in WEIGHTS), key=WEIGHTS.get, reverse=True):
+        k = load.index(min(load))
+        shares[k] += modules[name]
+        load[k] += WEIGHTS[name]
+    light = [item for name, group in modules.items() if name not in WEIGHTS for item in group]
+    left = len(items)
+    for k, share in enumerate(shares):
+        room = max(0, left // (workers - k) - len(share)) if k < workers - 1 else len(light)
+        share += light[:room]
+        del light[:room]
+        left -= len(share)
+    items[:] = [item for share in shares for item in share]
+
+
+WARM = {"procs": [], "start": 0.0}
+WARM_ENV = "RH_TEST_KERNELS_WARM"
+
+
+def pytest_sessionstart(session):
+    """The xdist controller (before its workers start): the kernels' warm-up, in the background."""
+    config = session.config
+    script = Path(__file__).with_name("warm_kernels.py")
+    if (hasattr(config, "workerinput") or not getattr(config.option, "numprocesses", None)
+            or os.environ.get(WARM_ENV) or not script.is_file()):
+        return
+    os.environ[WARM_ENV] = "1"                     # the workers (spawned after this) and their children see it
+    WARM["start"] = time.perf_counter()
+    WARM["procs"] = [subprocess.Popen([sys.executable, str(script), part], stdout=subprocess.DEVNULL,
+                                      stderr=subprocess.PIPE, text=True) for part in ("hydraulic", "others")]
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_xdist_node_collection_finished(node, ids):
+    """The controller, as each worker has collected: no test is handed out before the warm-up is done.  A failed
+    warm-up is only reported (the kernels then compile where first called, as without it)."""
+    procs, WARM["procs"] = WARM["procs"], []
+    if not procs:
+        return
+    failed = [p.communicate()[1].strip()[-300:] for p in procs if p.wait() != 0]
+    reporter = node.config.pluginmanager.get_plugin("terminalreporter")
+    line = (f"numba kernels compiled once for the workers in {time.perf_counter() - WARM['start']:.0f} s"
+            + (f"; the warm-up FAILED (the tests compile them): {failed}" if failed else ""))
+    (reporter.write_line if reporter else print)(line)
 
 
 @pytest.hookimpl(optionalhook=True)
