@@ -17,7 +17,9 @@ workers start and collect, and hands out the first tests when it is done, so tha
 kernel (``RH_TEST_KERNELS_WARM`` tells a nested session, and the warm-up's own children, that it is done).
 """
 
+import fcntl
 import os
+import shutil
 import subprocess
 import sys
 import time
@@ -158,3 +160,25 @@ def broker(tmp_path):
 
     with Broker.start(tmp_path) as b:
         yield b
+
+
+@pytest.fixture(scope="session")
+def shared_dir(tmp_path_factory):
+    """A directory every xdist worker of this run shares (their base temporary directory's parent), for what
+    :func:`once` makes."""
+    base = tmp_path_factory.getbasetemp()
+    return base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
+
+
+def once(directory: Path, name: str, make) -> Path:
+    """``directory / name``, made by ``make(path)`` once in a run whichever worker asks first (the others wait for
+    it, under a lock); a ``make`` that raised leaves nothing made, and the next to ask tries again."""
+    path = directory / name
+    with open(directory / f"{name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not (path / ".made").exists():
+            shutil.rmtree(path, ignore_errors=True)
+            path.mkdir()
+            make(path)
+            (path / ".made").touch()
+    return path

@@ -393,26 +393,29 @@ def test_coverage_says_a_gain_that_rounds_to_nothing_in_words(free, shown):
 
 
 @pytest.mark.slow
-def test_coverage_and_plan_commands(capsys, tmp_path):
-    code, out, err = run(capsys, "coverage", "-m", "transverse-72", "--section", "rect-4.5x3.5", "--out", str(tmp_path / "c"))
-    assert code == 0, err
+def test_coverage_and_plan_commands(capsys, tmp_path, shared_dir):
+    """The plan guide's commands (docs/guides/plan.md: coverage, plan, fk of the plan's setpoints), as
+    tests/test_readme.py runs them (once for both tests: ``shared_session``): what they print and write."""
+    from test_readme import shared_session
+
+    cwd, ran = shared_session(shared_dir)
+    out, err = ran[("roadheader", "coverage", "-m", "transverse-72", "--section", "rect-4.5x3.5", "--out", "cov")]
     assert "reaches 100.000%" in out and "beyond the line (reach, not cut" in out and "over-cut" in out
     assert "over-cuts" not in out                   # reach beyond the line is not an over-cut
-    assert listing(tmp_path / "c") == ["coverage.csv", "coverage_face.png", "coverage_side.png"]
+    assert listing(cwd / "cov") == ["coverage.csv", "coverage_face.png", "coverage_side.png"]
     lines = out.splitlines()
     assert lines[0].startswith("coverage of rect-4.5x3.5 (preset rect-4.5x3.5) by transverse-72")  # a header first
-    assert lines[-1] == f"  wrote 3 files into {tmp_path / 'c'}: coverage_face.png, coverage_side.png, coverage.csv"
-    code, out, err = run(capsys, "plan", "-m", "transverse-72", "--section", "rect-4.5x3.5", "--out", str(tmp_path / "p"))
-    assert code == 0, err
+    assert lines[-1] == "  wrote 3 files into cov: coverage_face.png, coverage_side.png, coverage.csv"
+    out, err = ran[("roadheader", "plan", "-m", "transverse-72", "--section", "rect-4.5x3.5", "--out", "plan")]
     assert "cutting time" in out and "plain S-sweep" in out and "over-cut 0.0000 m^2" in out
-    names = listing(tmp_path / "p")
+    names = [n for n in listing(cwd / "plan") if n != "check.parquet"]      # check.parquet: fk's, below
     # A run this large (6 500 states x 72 picks) is Parquet by default, and says so with its size.
     assert {"setpoints.csv", "waypoints.csv", "results.parquet", "plan_face.png", "coverage.csv"} <= set(names)
     wrote = out.splitlines()[-1]
-    assert wrote.startswith(f"  wrote {len(names)} files into {tmp_path / 'p'}: setpoints.csv, ") and \
+    assert wrote.startswith(f"  wrote {len(names)} files into plan: setpoints.csv, ") and \
         "results.parquet" in wrote and " MB (Parquet: more than 100 000 rows; --format csv for CSV)" in wrote
-    assert run(capsys, "fk", "-m", "transverse-72", "--states", str(tmp_path / "p" / "setpoints.csv"),
-               "--out", str(tmp_path / "fk.parquet"))[0] == 0
+    assert ("roadheader", "fk", "-m", "transverse-72", "--states", "plan/setpoints.csv", "--out",
+            "plan/check.parquet") in ran and (cwd / "plan" / "check.parquet").is_file()   # run_session: exit 0
     code, _, err = run(capsys, "plan", "-m", "paper-2016", "--section", "rect-4.5x3.5", "--out", str(tmp_path / "q"))
     assert_clean_error(code, err, "planning needs the actuator strokes", "[limits]")
     assert not (tmp_path / "q").exists()

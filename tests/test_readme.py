@@ -21,6 +21,7 @@ the guides alike::
 """
 
 import csv
+import json
 import math
 import re
 import shlex
@@ -221,10 +222,11 @@ def run_command(line: str, cwd: Path) -> subprocess.CompletedProcess:
     return subprocess.run(argv, cwd=cwd, capture_output=True, text=True, timeout=600)
 
 
-def run_session(name: str, items, cwd: Path):
-    """Run a session's blocks in ``cwd``, each command once (a command run already: its output again); yields
-    ``(check, printed)`` for each checked block."""
-    ran: dict[tuple[str, ...], list[str]] = {}
+def run_session(name: str, items, cwd: Path, ran: dict[tuple[str, ...], list[str]] | None = None):
+    """Run a session's blocks in ``cwd``, each command once (a command run already, or given in ``ran``: its
+    output again); yields ``(check, printed)`` for each checked block.  ``ran`` is filled with every command's
+    ``[stdout, stderr]``."""
+    ran = {} if ran is None else ran
     for cmds, check in items:
         printed = []
         for line in cmds:
@@ -262,12 +264,35 @@ def test_the_sessions_join_a_section_to_the_one_whose_output_it_reads():
     assert any(line.startswith("roadheader dynamics") and "cycle/" in line for line in loads)
 
 
+#: The session whose run tests/test_cli.py checks too (the coverage and plan commands' output and files): it runs
+#: once for both (:func:`shared_session`).
+SHARED = "plan: From a design section"
+
+
+def shared_session(shared_dir: Path, heading: str = SHARED) -> tuple[Path, dict[tuple[str, ...], list[str]]]:
+    """The session whose name holds ``heading``, run once in this pytest session for every test (and xdist
+    worker) that asks (conftest's ``once``): the directory it ran in and each command's ``[stdout, stderr]``."""
+    from conftest import once
+
+    name, items = next((n, i) for n, i in session_blocks() if heading in n)
+
+    def make(path: Path) -> None:
+        ran: dict[tuple[str, ...], list[str]] = {}
+        for _ in run_session(name, items, path, ran):
+            pass
+        (path / ".ran.json").write_text(json.dumps([[list(k), v] for k, v in ran.items()]))
+
+    path = once(shared_dir, "session-" + re.sub(r"\W+", "-", heading), make)
+    return path, {tuple(k): v for k, v in json.loads((path / ".ran.json").read_text())}
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("name, items", session_blocks(), ids=[name[:40] for name, _ in session_blocks()])
-def test_shell_examples_in_order(tmp_path, name, items):
+def test_shell_examples_in_order(tmp_path, shared_dir, name, items):
     """Every command runs; every checked output block is what its commands print (module docstring)."""
     problems = []
-    for check, printed in run_session(name, items, tmp_path):
+    ran = shared_session(shared_dir)[1] if SHARED in name else None
+    for check, printed in run_session(name, items, tmp_path, ran):
         problems += compare(check.text, printed, check.rel)[0]
     assert not problems, (f"{name}: the docs show what the commands no longer print "
                           "(python3 tests/test_readme.py --update regenerates the blocks):\n" + "\n".join(problems))
