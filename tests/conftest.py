@@ -125,7 +125,8 @@ def pytest_xdist_node_collection_finished(node, ids):
     procs, WARM["procs"] = WARM["procs"], []
     if not procs:
         return
-    failed = [p.communicate()[1].strip()[-300:] for p in procs if p.wait() != 0]
+    errs = [p.communicate()[1] for p in procs]             # communicate: a full pipe never blocks the child
+    failed = [e.strip()[-300:] for p, e in zip(procs, errs) if p.returncode != 0]
     reporter = node.config.pluginmanager.get_plugin("terminalreporter")
     line = (f"numba kernels compiled once for the workers in {time.perf_counter() - WARM['start']:.0f} s"
             + (f"; the warm-up FAILED (the tests compile them): {failed}" if failed else ""))
