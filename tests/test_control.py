@@ -209,7 +209,7 @@ def test_cut_command_refuses_a_bad_web_with_one_line(capsys, tmp_path):
 @pytest.mark.slow
 def test_cut_command_writes_the_drive_table_and_the_summary(capsys, tmp_path):
     section = tmp_path / "small.section.toml"
-    section.write_text('name = "small"\n[profile]\nshape = "rectangle"\nwidth = 2600.0\nheight = 1700.0\n'
+    section.write_text('name = "small"\n[profile]\nshape = "rectangle"\nwidth = 2000.0\nheight = 1300.0\n'
                        '[placement]\ncentre = 0.0\nheading = 0.0\n')
     code, out, err = run(capsys, "cut", "-m", "transverse-72", "-r", "sandstone-60", "--section", str(section), "--web",
                          "60", "--out", str(tmp_path / "out"))

@@ -222,14 +222,14 @@ def test_a_worker_killed_mid_study_loses_nothing(tmp_path):
 
 
 def long_study(tmp_path):
-    """A study to interrupt: 24 designs of a 40 s cycle (tenths of a second each, one a task), so that once the
-    first designs are written seconds of work remain however fast the machine (8 designs of an 8 s cycle ran in
+    """A study to interrupt: 16 designs of a 40 s cycle (about a second each on this VM, one a task), so that once
+    the first designs are written seconds of work remain however fast the machine (8 designs of an 8 s cycle ran in
     chunks and were all done before the signal landed)."""
     return study_file(tmp_path, duration=40.0, lead="[1200.0, 1800.0, 2400.0, 3600.0]",
-                      ucs="[30.0, 40.0, 50.0, 60.0, 70.0, 80.0]")
+                      ucs="[30.0, 45.0, 60.0, 75.0]")
 
 
-LONG_STUDY_DESIGNS = 24
+LONG_STUDY_DESIGNS = 16
 
 
 @pytest.mark.slow
