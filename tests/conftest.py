@@ -74,6 +74,11 @@ WEIGHTS = {"tests/test_sweep.py": 1025, "tests/test_control.py": 788, "tests/tes
            "tests/test_errors.py": 58, "tests/test_cut_inputs.py": 48, "tests/test_guide_mqtt.py": 45,
            "tests/test_derivatives.py": 45}
 
+#: The tests that run a twin in real time against a wall clock (a stall of a second fails them), on the worker of
+#: the study's tests, after them: those start Dask clusters of two worker processes, which beside a real-time twin
+#: on the other core left it without CPU for a second (the wire tests failed so at load 15).
+REAL_TIME, BESIDE = ("tests/test_twin.py", "tests/test_cut_wire.py"), "tests/test_sweep.py"
+
 
 @pytest.hookimpl(trylast=True)
 def pytest_collection_modifyitems(config, items):
@@ -86,11 +91,16 @@ def pytest_collection_modifyitems(config, items):
     modules: dict[str, list] = {}
     for item in items:
         modules.setdefault(item.nodeid.split("::")[0], []).append(item)
+    weights = dict(WEIGHTS)
+    for name in REAL_TIME:                 # after the study's tests, on their worker
+        if name in modules and BESIDE in modules:
+            modules[BESIDE] += modules.pop(name)
+            weights[BESIDE] += weights.pop(name)
     shares, load = [[] for _ in range(workers)], [0.0] * workers
-    for name in sorted((m for m in modules if m in WEIGHTS), key=WEIGHTS.get, reverse=True):
+    for name in sorted((m for m in modules if m in weights), key=weights.get, reverse=True):
         k = load.index(min(load))
         shares[k] += modules[name]
-        load[k] += WEIGHTS[name]
+        load[k] += weights[name]
     light = [item for name, group in modules.items() if name not in WEIGHTS for item in group]
     left = len(items)
     for k, share in enumerate(shares):
