@@ -91,6 +91,41 @@ class Readings:
         self.c.loop_stop()
 
 
+def test_the_first_end_the_twin_says_is_the_links_reason(broker):
+    """A twin's "stopped" and then its will ("lost") back to back, as a twin that ends and whose socket closes
+    before its DISCONNECT is written: the link says it stopped (a CI run had said "lost" for a twin that ended
+    after its duration)."""
+    fake = mqtt.Client(mqtt.CallbackAPIVersion.VERSION2)
+    fake.connect(broker.host, broker.port)
+    fake.loop_start()
+    prefix, done = "rh-first-end", threading.Event()
+    reading = json.dumps({"t": 0.0, "wall": time.time(), "stalled": False, "u": [0.0, 0.0, 0.0],
+                          "values": {k: 0.0 for k in SENSORS}})
+
+    def readings():
+        while not done.wait(0.01):
+            fake.publish(f"{prefix}/reading", reading)
+
+    feeder = threading.Thread(target=readings, daemon=True)
+    feeder.start()
+    try:
+        with RemoteLink(broker.host, broker.port, prefix, connect_timeout=10.0, silence_s=5.0) as link:
+            done.set()
+            feeder.join()
+            for state in ("stopped", "lost"):
+                fake.publish(f"{prefix}/twin/status", json.dumps({"state": state})).wait_for_publish(5.0)
+            deadline = time.monotonic() + 5.0
+            while link.twin is None or link.twin["state"] != "lost":
+                assert time.monotonic() < deadline, link.twin
+                time.sleep(0.01)
+            assert not link.command([0.0, 0.0, 0.0], 0.01)
+            assert link.message.startswith("the twin stopped (at t = "), link.message
+    finally:
+        done.set()
+        fake.disconnect()
+        fake.loop_stop()
+
+
 def back_again(broker, twin: TwinProcess, seconds: float = 1.0) -> list[dict]:
     """The broker run again on its port, the twin's readings over ``seconds`` once it has reconnected."""
     broker.run()

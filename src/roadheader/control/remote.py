@@ -124,7 +124,9 @@ class RemoteLink(MachineLink):
 
     def _on_status(self, payload: bytes) -> None:
         """The twin's status: one that says it ended (stopped, failed, or its will: lost) ends the link -- if it
-        comes after a reading (the retained one of an earlier run comes first, on subscribing)."""
+        comes after a reading (the retained one of an earlier run comes first, on subscribing).  The first end
+        heard is the reason: a twin that stopped and whose will the broker then published stopped, it was not
+        lost."""
         try:
             d = json.loads(payload)
             state, error = d["state"], d.get("error")
@@ -132,7 +134,7 @@ class RemoteLink(MachineLink):
             return
         with self._cond:
             self.twin = d
-            if state != "running" and self._latest is not None:
+            if state != "running" and self._latest is not None and self._ended is None:
                 self._ended = (f"the twin failed: {error}" if error else
                                "the broker lost the twin (its will on P/twin/status: the twin died, or the broker "
                                "is going down); the twin closes its valves on losing the broker" if state == "lost"

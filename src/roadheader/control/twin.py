@@ -245,7 +245,13 @@ class Twin:
         finally:
             self._stopping = True
             self.wall_s = time.monotonic() - w0
-            self._publish_status()
+            final = self._publish_status()
+            if final.rc == 0:                          # queued: on the wire before the DISCONNECT, so a link
+                # hears why the twin ended, not only its will
+                try:
+                    final.wait_for_publish(timeout=1.0)
+                except (RuntimeError, ValueError):     # the connection went meanwhile: the will says it
+                    pass
             self.client.disconnect()
             self.client.loop_stop()
         return self.status()
@@ -262,8 +268,9 @@ class Twin:
         self.readings += 1
         self.unsent += sum(info.rc != 0 for info in sent)
 
-    def _publish_status(self) -> None:
-        self.client.publish(f"{self.prefix}/twin/status", json.dumps(self.status(), allow_nan=False), retain=True)
+    def _publish_status(self):
+        """The status, retained; paho's MQTTMessageInfo of it."""
+        return self.client.publish(f"{self.prefix}/twin/status", json.dumps(self.status(), allow_nan=False), retain=True)
 
 
 def _ms(x: float):
