@@ -52,8 +52,9 @@ import numpy as np
 from .. import checks
 from ..errors import InputError
 from ..model.machine import Machine
-from .interface import Reading
+from .interface import PRESSURES, Reading
 from .removal import RemovalProfile
+from .servo import stall_forces
 
 
 @dataclass(frozen=True)
@@ -128,8 +129,9 @@ class Governor:
         self.p_limit[2:4] = float(drives.cylinder_pressure or hyd.relief_pressure)
         self.pullout = float(drives.motor_breakdown) * self.installed
         self.P_set, self.P_peak = options.power * self.installed, options.peak * self.pullout
-        ps, pt = float(hyd.supply_pressure), float(hyd.tank_pressure)
-        self.stall = np.stack([ps * areas[:, 0] - pt * areas[:, 1], ps * areas[:, 1] - pt * areas[:, 0]], axis=1)
+        # as the servo's no-load gains take them: the supply held to the relief's setting
+        self.stall = stall_forces(min(float(hyd.supply_pressure), float(hyd.relief_pressure)),
+                                  float(hyd.tank_pressure), areas[:, 0], areas[:, 1])
         self.s, self.P_f = 1.0, 0.0
         self._a = 1.0 - np.exp(-period / options.tau) if options.tau > 0 else 1.0
         n = window_samples(machine, options.window, period)
@@ -159,7 +161,7 @@ class Governor:
         forecast of the load, with a ``removal`` profile)."""
         v, o = reading.values, self.options
         self.P_f += self._a * (v["P_motor"] - self.P_f)
-        p = np.array([v[f"p_{side}_{X}"] for X in "HYS" for side in "ab"])
+        p = np.array([v[k] for k in PRESSURES])
         i = self._i
         load = np.where(force >= 0, force / self.stall[:, 0], -force / self.stall[:, 1]).max()
         forecast = self.removal is not None and tau is not None

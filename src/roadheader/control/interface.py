@@ -20,6 +20,8 @@ from ..model.units import MM
 #: The sensor readings, by name (:class:`Reading`).
 SENSORS = ("H", "l_Y", "l_S", "theta3", "H_dot", "l_Y_dot", "l_S_dot", "omega3", "p_a_H", "p_b_H", "p_a_Y",
            "p_b_Y", "p_a_S", "p_b_S", "p_s", "P_motor")
+#: The cylinders' chamber pressures among them, cap then rod side of slew, lift and sleeve.
+PRESSURES = tuple(f"p_{side}_{X}" for X in "HYS" for side in "ab")
 
 
 @dataclass(frozen=True)

@@ -54,6 +54,7 @@ from ..dynamics import hydraulic as hk
 from ..dynamics.forward import ForwardModel
 from ..errors import InputError, fmt
 from ..model.units import MM
+from .interface import PRESSURES
 
 #: The actuators a servo drives, in valve order, and their stroke names.
 AXES = ("H", "l_Y", "l_S")
@@ -134,9 +135,16 @@ def no_load_gains(model: ForwardModel) -> np.ndarray:
     """``(3, 2)`` mm/s per unit opening, extending and retracting, of slew, lift and sleeve (module docstring)."""
     par = model.par
     Aa, Ab, Kv = (par[hk.PARAMS.slice(k)] for k in ("area_a", "area_b", "k_valve"))
-    ps, pt = min(par[hk.P_SUPPLY], par[hk.P_RELIEF]), par[hk.P_TANK]
+    F = stall_forces(min(par[hk.P_SUPPLY], par[hk.P_RELIEF]), par[hk.P_TANK], Aa, Ab)
     den = Aa ** 3 + Ab ** 3
-    return np.stack([Kv * np.sqrt((ps * Aa - pt * Ab) / den), Kv * np.sqrt((ps * Ab - pt * Aa) / den)], axis=1) / MM
+    return np.stack([Kv * np.sqrt(F[:, 0] / den), Kv * np.sqrt(F[:, 1] / den)], axis=1) / MM
+
+
+def stall_forces(p_s, p_t, area_a, area_b) -> np.ndarray:
+    """``(3, 2)``: the force each cylinder stalls at extending (supply ``p_s`` on the cap side ``area_a``, tank
+    ``p_t`` on the rod side ``area_b``) and retracting (the sides swapped), of slew, lift and sleeve ``(3,)`` areas;
+    Pa and m^2 give N, MPa and mm^2 too."""
+    return np.stack([p_s * area_a - p_t * area_b, p_s * area_b - p_t * area_a], axis=1)
 
 
 def linearise(model: ForwardModel, x: np.ndarray) -> list[Linearised]:
@@ -284,7 +292,6 @@ class Servo:
         self._kp, self._ki = np.asarray(self.gains.kp), np.asarray(self.gains.ki)
         self._a = 1.0 - np.exp(-2 * np.pi * self.gains.pressure_corner * self.gains.period)
         self._g_extend, self._g_retract = self.g[:, 0].copy(), self.g[:, 1].copy()
-        self._pressures = tuple(f"p_{side}_{X}" for X in "HYS" for side in "ab")
 
     @classmethod
     def of(cls, gains: ControlGains, model: ForwardModel, x: np.ndarray) -> Servo:
@@ -297,7 +304,7 @@ class Servo:
     def forces(self, values: dict[str, float]) -> np.ndarray:
         """The cylinders' forces ``(3,)`` N from a reading's chamber pressures ``values["p_a_H"]`` ... ``["p_b_S"]``
         (MPa, ``N/mm^2``; :class:`~roadheader.control.interface.Reading`)."""
-        p = np.array([values[k] for k in self._pressures]).reshape(3, 2)
+        p = np.array([values[k] for k in PRESSURES]).reshape(3, 2)
         return p[:, 0] * self.areas[:, 0] - p[:, 1] * self.areas[:, 1]
 
     def command(self, ref: np.ndarray, rate: np.ndarray, measured: np.ndarray, force: np.ndarray) -> np.ndarray:

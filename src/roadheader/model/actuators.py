@@ -234,8 +234,8 @@ class CylinderDrive:
     - ``friction_coulomb`` N and ``friction_viscous`` N s/mm, all cylinders together (Coulomb with a smooth zero
       crossing, :class:`Hydraulics` ``friction_velocity``);
     - ``counterbalance_a``, ``counterbalance_b`` MPa: the setting of a counterbalance (over-centre) valve in the
-      line to the cap or rod side, piloted by the other side's pressure (0: none, the default; the lift of
-      transverse-72 carries a pair).  Flow into the chamber passes its check freely; flow out of it passes only as
+      line to the cap or rod side, piloted by the other side's pressure (0: none, the default and the
+      presets': with them on, the lift's metering limit-cycles at a 3:1 ratio under an upward overrunning load).  Flow into the chamber passes its check freely; flow out of it passes only as
       far as ``(p_chamber - p_t) + pilot_ratio (p_pilot - p_t)`` exceeds the setting, the poppet opening in
       proportion over ``counterbalance_band`` MPa to ``counterbalance_flow`` L/min at ``valve_dp`` (default
       ``valve_flow``): Sun Hydraulics' counterbalance cartridges ("pilot assist at port 3 lowers the effective

@@ -80,7 +80,13 @@ def tip_circles(machine: Machine) -> Machine:
 def _tip_circles(machine: Machine) -> Machine:
     key = np.round(np.stack([np.hypot(machine.r1[:, 0], machine.r1[:, 1]), machine.r1[:, 2]], axis=-1), 9)
     circles = np.unique(key, axis=0)
-    r1 = np.stack([circles[:, 0], np.zeros(len(circles)), circles[:, 1]], axis=-1)
+    return _with_circles(machine, circles[:, 0], circles[:, 1])
+
+
+def _with_circles(machine: Machine, r: np.ndarray, z: np.ndarray) -> Machine:
+    """``machine`` with one pick per tip circle, of radius ``r`` ``(n,)`` mm at axial position ``z`` ``(n,)`` mm,
+    at angle 0 (no head: the picks are the circles)."""
+    r1 = np.stack([r, np.zeros(len(r)), z], axis=-1)
     return machine.replace(picks=Picks.explicit(tuple(map(str, range(len(r1)))), r1), head=None)
 
 
@@ -111,8 +117,7 @@ def _web_circles(circles: Machine, web: float) -> Machine:
     keep = depth > 0
     if not keep.any():
         raise InputError(f"web = {web:g} mm reaches no pick of the head", key="web")
-    r1 = np.stack([cut_band(r[keep], depth[keep]) / 2, np.zeros(keep.sum()), z[keep]], axis=-1)
-    return circles.replace(picks=Picks.explicit(tuple(map(str, range(len(r1)))), r1), head=None)
+    return _with_circles(circles, cut_band(r[keep], depth[keep]) / 2, z[keep])
 
 
 def outline_circles(machine: Machine) -> np.ndarray:
