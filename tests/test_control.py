@@ -19,7 +19,6 @@ from roadheader.control.guard import Guard, GuardOptions, SensorModel, braking_s
 from roadheader.control.interface import PlantLink, Reading
 from roadheader.control.servo import (ControlGains, Servo, check_gains, closed_loop, frequency_response, linearise,
                                       pressure_gain, step_response)
-from roadheader.cutting.loads import LoadsRun
 from roadheader.dynamics.plant import Plant
 from roadheader.errors import InputError
 from roadheader.guidance.pose import Pose
@@ -209,8 +208,7 @@ def test_cut_command_refuses_a_bad_web_with_one_line(capsys, tmp_path):
 @pytest.mark.slow
 def test_cut_command_writes_the_drive_table_and_the_summary(capsys, tmp_path):
     section = tmp_path / "small.section.toml"
-    section.write_text('name = "small"\n[profile]\nshape = "rectangle"\nwidth = 2000.0\nheight = 1300.0\n'
-                       '[placement]\ncentre = 0.0\nheading = 0.0\n')
+    section.write_text(SMALL)
     code, out, err = run(capsys, "cut", "-m", "transverse-72", "-r", "sandstone-60", "--section", str(section), "--web",
                          "60", "--out", str(tmp_path / "out"))
     assert code == 0, err
@@ -281,19 +279,29 @@ def test_no_over_cut_on_the_rock_where_the_slew_runs_into_the_wall(sensors, rate
     print(face, true.min(), cycle.summary["tracking_error_max"])
 
 
-def kinematic_face(cut, step: float = 0.005) -> dict[str, float]:
-    """What the cycle's path covers followed exactly (the kinematic plan with its sump, at the plan's own rates):
-    its setpoints every ``step`` s, the head turning at the cycle's mean head speed, cut into the same placed rock
-    by the cutting kernel (:class:`~roadheader.cutting.loads.LoadsRun`), the face's figures as cut_summary takes
-    them (:func:`face_figures`)."""
-    path = cut.path
-    tau = np.arange(0.0, path.end, step)
-    states = {"t": tau, **{k: np.interp(tau, path.tau, path.ref[:, i]) for i, k in enumerate(("H", "l_Y", "l_S"))},
-              "theta3": float(cut.table["omega3"].mean()) * tau}
-    run = LoadsRun(BASE, states, cut.rock)
-    for _ in run:
-        pass
-    return face_figures(run.surface, cut.plan.section)
+SMALL = ('name = "small"\n[profile]\nshape = "rectangle"\nwidth = 2000.0\nheight = 1300.0\n'
+         '[placement]\ncentre = 0.0\nheading = 0.0\n')
+
+
+def test_a_cycle_that_cuts_what_its_path_cuts_covers_all_of_its_plan(monkeypatch, tmp_path):
+    """coverage_of_plan compares like with like: a machine that cuts exactly what the cycle's path cuts (run_cycle
+    replaced by the path's own kinematic cut) covers all of its plan; on main the plan's figure was its face-view
+    outline (the bands of a uniform web swept along the path, 0.333 of this section), which a planar face does not
+    show (0.285): the head's depth follows the boom's arc at the plan's fixed sleeve, not the web."""
+    from types import SimpleNamespace
+
+    from roadheader.control import cycle
+
+    def exact(machine, rock, path, section, pose, control, link, dt):
+        surface = cycle.path_surface(machine, path, rock, 2.5)
+        return cycle.Cut(SimpleNamespace(surface=surface, table=pd.DataFrame({"omega3": [2.5]})), {}, None, path, rock)
+
+    monkeypatch.setattr(cycle, "run_cycle", exact)
+    (tmp_path / "small.section.toml").write_text(SMALL)
+    s = cycle.cut_cycle(BASE, rh.load_rock("sandstone-60"), rh.load_section(str(tmp_path / "small.section.toml")),
+                        web=60.0).summary
+    assert s["coverage_of_plan"] == 1.0 and s["plan_coverage"] == s["coverage"]
+    assert s["plan_coverage_outline"] > s["plan_coverage"] + 0.03
 
 
 @pytest.mark.slow
@@ -305,21 +313,19 @@ def test_a_whole_small_section_has_no_over_cut_and_the_plans_coverage(rock, sens
     """The automatic cycle of a 2.0 x 1.3 m rectangle (about the smallest transverse-72's head fits with room for
     its passes; plan 60 s) with a 60 mm web: over-cut on the rock at most 25 mm with the default sensors (the
     issue's bound), none with perfect sensors and a slow feed (the governor's power setpoint halved); the rock's
-    coverage at least 99 % of what the path covers when followed exactly on the same rock (the plan's own coverage,
-    plan_areas, is of the head's face-view outline: at a 60 mm web a transverse head of tip radius r cuts a band
-    about 2 sqrt(2 r web) high, so the rock never shows it)."""
+    coverage at least 99 % of what the plan covers (coverage_of_plan: the path followed exactly on the same rock,
+    measured as the cycle's)."""
     path = tmp_path / "small.section.toml"
-    path.write_text('name = "small"\n[profile]\nshape = "rectangle"\nwidth = 2000.0\nheight = 1300.0\n'
-                    '[placement]\ncentre = 0.0\nheading = 0.0\n')
+    path.write_text(SMALL)
     control = ControlOptions(sensors=sensors, governor=GovernorOptions(power=power))
     cut = rh.cut(BASE, rh.load_rock(rock), rh.load_section(str(path)), control=control, web=60.0)
     s = cut.summary
     assert not cut.warnings and np.isnan(s["stalled_at"])
-    kin = kinematic_face(cut)
     print(rock, {k: round(float(s[k]), 4) for k in ("cycle_time", "plan_time", "overcut_max", "coverage",
-                                                     "tracking_error_max", "clearance_min")}, kin)
+                                                     "plan_coverage", "coverage_of_plan", "tracking_error_max",
+                                                     "clearance_min")})
     assert s["overcut_max"] <= worst
-    assert s["coverage"] >= 0.99 * kin["coverage"]
+    assert s["coverage_of_plan"] >= 0.99
 
 
 def test_the_braking_speed_stops_within_the_distance():

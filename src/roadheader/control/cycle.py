@@ -13,6 +13,13 @@ the path at ``tau`` with the rate ``s`` times the path's.
 :func:`~roadheader.dynamics.drive.drive` writes it) with the controller's columns held over each period
 (``tau``, ``s``, ``s_governor``, ``s_guard``, ``clearance`` mm, ``ref_H, ref_l_Y, ref_l_S`` mm, ``e_H, e_l_Y,
 e_l_S`` = reference - stroke mm, ``tracking_error`` mm: O3 from O3 of the reference) and :attr:`Cut.summary`.
+
+Coverage, and what the plan covers: ``coverage`` is the fraction of the section's cells (the plant's rock grid,
+cell centres inside the design line) cut more than :data:`CUT_DEPTH` mm deep (:func:`face_figures`);
+``plan_coverage`` the same figure of the rock that the cycle's path cuts into the same placed face followed exactly
+(:func:`plan_figures`), and ``coverage_of_plan`` their ratio.  The face is planar and the plan holds the sleeve, so
+the head's depth into it follows the boom's arc (deeper at the section's middle, shallower at the floor): the bands
+that depth cuts, not the plan's ``web`` everywhere, are what the plan can cover.
 """
 
 from __future__ import annotations
@@ -24,7 +31,9 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from .. import checks
+from ..cutting.loads import LoadsRun
 from ..cutting.rock import Rock
+from ..cutting.surface import DEFAULT_RESOLUTION
 from ..dynamics.drive import Drive, _results
 from ..dynamics.plant import DEFAULT_DT, Plant
 from ..errors import InputError, PlanError, RoadheaderError
@@ -55,6 +64,10 @@ END_MARGIN = 5.0
 #: A cell of the face counts as cut when it is this much deeper than the face, mm (above the kernel's float32
 #: resolution of the surface, below any pick's depth of cut).
 CUT_DEPTH = 1.0
+#: The kinematic path's samples for what the plan cuts (:func:`path_surface`), s of path time: the plan's slew at
+#: 37.5 mm/s moves 0.19 mm a sample, the head at 2.1 rad/s turns 0.01 rad (6 mm at the tip); the kernel sweeps the
+#: picks' footprints between the samples.
+PATH_STEP = 0.005
 #: The cycle gives up (with a warning) after this many times the path's own duration plus a minute: a feed the
 #: guard or the governor holds stopped for good would otherwise hold the machine for ever.
 TIMEOUT_FACTOR = 10.0
@@ -267,10 +280,43 @@ def cut_cycle(machine: Machine, rock: Rock, section: Section, *, web: float | No
     out.plan = plan
     if out.drive is not None:
         out.summary.update(face_figures(out.drive.surface, plan.section))
-        planned = plan_areas(machine, plan).cut.intersection(plan.section).area
-        out.summary["coverage_of_plan"] = (out.summary["coverage"] * plan.section.area / planned if planned > 0
-                                           else float("nan"))
+        out.summary.update(plan_figures(machine, at, float(out.drive.table["omega3"].mean()), out.summary["coverage"],
+                                        out.drive.surface.h))
     return out
+
+
+def path_surface(machine: Machine, path: Path, rock: Rock, omega3: float, step: float = PATH_STEP,
+                 resolution: float = DEFAULT_RESOLUTION):
+    """The rock surface (:class:`~roadheader.cutting.surface.RockSurface`, cells of ``resolution`` mm on the
+    plant's lattice) that ``path`` cuts into ``rock`` (placed) followed exactly: its setpoints every ``step`` s of
+    path time (:data:`PATH_STEP`; linear between the path's samples), the head turning at ``omega3`` rad/s, cut by
+    the cutting kernel (:class:`~roadheader.cutting.loads.LoadsRun`) as the plant cuts the cycle's."""
+    tau = np.arange(0.0, path.end + 0.5 * step, step)
+    states = {"t": tau, **{k: np.interp(tau, path.tau, path.ref[:, i]) for i, k in enumerate(AXES)},
+              "theta3": omega3 * tau}
+    run = LoadsRun(machine, states, rock, resolution=resolution)
+    for _ in run:
+        pass
+    return run.surface
+
+
+def plan_figures(machine: Machine, at: Placement, omega3: float, coverage: float,
+                 resolution: float = DEFAULT_RESOLUTION) -> dict[str, float]:
+    """What the kinematic plan covers, against the cycle's ``coverage`` (:func:`face_figures`): ``plan_coverage``
+    the fraction of the section the cycle's path (the sump, then the plan) cuts into the same placed rock followed
+    exactly (:func:`path_surface`, the head at ``omega3`` rad/s, the cycle's mean, cells of the cycle's
+    ``resolution`` mm), measured as the cycle's
+    (:func:`face_figures`: the same kernel, grid, depth and cells); ``coverage_of_plan`` = coverage /
+    plan_coverage; ``plan_coverage_outline`` the plan's own face-view figure
+    (:func:`~roadheader.planning.plan.plan_areas`: the bands of its ``web`` swept along the path, as if the head
+    were ``web`` deep everywhere -- on a planar face it is not: the boom's arc at a fixed sleeve takes it from
+    about -25 to 550 mm deep over rect-4.5x3.5 at a 300 mm web, docs/guides/control.md)."""
+    plan = at.plan
+    surface = path_surface(machine, at.path, at.rock, omega3, resolution=resolution)
+    kinematic = face_figures(surface, plan.section)["coverage"]
+    outline = plan_areas(machine, plan).cut.intersection(plan.section).area / plan.section.area
+    return {"plan_coverage": kinematic, "plan_coverage_outline": outline,
+            "coverage_of_plan": coverage / kinematic if kinematic > 0 else float("nan")}
 
 
 def face_figures(surface, section, depth: float = CUT_DEPTH) -> dict[str, float]:
