@@ -292,16 +292,37 @@ def test_a_cycle_that_cuts_what_its_path_cuts_covers_all_of_its_plan(monkeypatch
 
     from roadheader.control import cycle
 
+    made, kernel_cut = [], cycle.path_surface
+
+    def once(*args, **kwargs):                # the kernel is deterministic: cut the path once, not twice
+        made.append(made[0] if made else kernel_cut(*args, **kwargs))
+        return made[-1]
+
     def exact(machine, rock, path, section, pose, control, link, dt):
         surface = cycle.path_surface(machine, path, rock, 2.5)
         return cycle.Cut(SimpleNamespace(surface=surface, table=pd.DataFrame({"omega3": [2.5]})), {}, None, path, rock)
 
+    monkeypatch.setattr(cycle, "path_surface", once)
     monkeypatch.setattr(cycle, "run_cycle", exact)
     (tmp_path / "small.section.toml").write_text(SMALL)
     s = cycle.cut_cycle(BASE, rh.load_rock("sandstone-60"), rh.load_section(str(tmp_path / "small.section.toml")),
                         web=60.0).summary
-    assert s["coverage_of_plan"] == 1.0 and s["plan_coverage"] == s["coverage"]
+    assert len(made) == 2 and s["coverage_of_plan"] == 1.0 and s["plan_coverage"] == s["coverage"]
     assert s["plan_coverage_outline"] > s["plan_coverage"] + 0.03
+
+
+def test_what_a_path_cuts_followed_exactly_does_not_hang_on_its_sampling():
+    """path_surface (what the plan covers, on the rock): the traverse's face cut at PATH_STEP against half of it
+    (the kernel sweeps the picks' footprints between the samples): the same cells cut, to 0.3 % (61638 against
+    61740 cells; at 0.02 s 61436, at 0.00125 s 61736: the picks' footprints fall a little differently)."""
+    from roadheader.control.cycle import PATH_STEP, path_surface
+
+    start = np.array([-300.0, 1900.0, 1700.0])
+    rock = dataclasses.replace(rh.load_rock("sandstone-60"), face_x=head_front(BASE, *start[:2], start[2] + APPROACH))
+    path = Path.traverse(start, 60.0, -200.0, 37.5, 20.0)
+    cut = [np.count_nonzero(s.x > s.face_x + 1.0) for s in (path_surface(BASE, path, rock, 2.1, step)
+                                                             for step in (PATH_STEP, PATH_STEP / 2))]
+    assert cut[0] > 10_000 and cut[0] == pytest.approx(cut[1], rel=3e-3)
 
 
 @pytest.mark.slow
