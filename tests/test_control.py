@@ -218,6 +218,7 @@ def test_cut_command_writes_the_drive_table_and_the_summary(capsys, tmp_path):
                 "tracking_error_max", "overcut_max", "undercut_area", "coverage"):
         assert np.isfinite(summary[key]), key
     assert summary["overcut_max"] <= 25.0                            # the bound, default sensors
+    assert f"coverage {summary['coverage']:.3f} of the section, {summary['coverage_of_plan']:.3f} of what" in out
     table = pd.read_csv(tmp_path / "out" / "drive.csv")
     assert {"s", "s_governor", "s_guard", "ref_H", "e_l_Y", "tracking_error"} <= set(table.columns)
 
