@@ -486,30 +486,39 @@ def _forces(i, now, cuts, picks, carry, cells, before, frame, inv_h, tip_x, foot
     sf0 = sf1 = sf2 = sm0 = sm1 = sm2 = 0.0
     for j in range(picks.shape[0]):
         pk = picks[j]
-        r0, r1_, r2_ = rot(R, pk.r1[0], pk.r1[1], pk.r1[2])
-        tx, ty, tz = o[0] + r0, o[1] + r1_, o[2] + r2_
+        # what decides whether the pick can be in rock first (its tip's x and the normal's): most picks are in
+        # air (the cutting cycle: 70 % short of the face), and their tip's y, z and velocity are not needed
+        r0 = R[0] * pk.r1[0] + R[1] * pk.r1[1] + R[2] * pk.r1[2]
+        tx = o[0] + r0
         tip_x[j] = tx
-        d = gap = ny_ = nz_ = 0.0
+        d = gap = ny_ = nz_ = r1_ = r2_ = ty = tz = 0.0
         nx = R[0] * pk.normal[0] + R[1] * pk.normal[1] + R[2] * pk.normal[2]
-        c0, c1, c2 = cross(w0, w1, w2, r0, r1_, r2_)
-        vx, vy, vz = v[0] + c0, v[1] + c1, v[2] + c2
-        speed = math.sqrt(vx * vx + vy * vy + vz * vz)
+        current = 0
         if cuts and tx > frame.face_x and nx > 0.0:
+            r1_ = R[3] * pk.r1[0] + R[4] * pk.r1[1] + R[5] * pk.r1[2]
+            r2_ = R[6] * pk.r1[0] + R[7] * pk.r1[1] + R[8] * pk.r1[2]
+            ty, tz = o[1] + r1_, o[2] + r2_
             ny_ = R[3] * pk.normal[0] + R[4] * pk.normal[1] + R[5] * pk.normal[2]
             nz_ = R[6] * pk.normal[0] + R[7] * pk.normal[1] + R[8] * pk.normal[2]
             c = carry[j]
             current = c.pass_id if c.cutting == 1 else 0   # 0: no pass yet, no cell is its own
             d, gap = _depth(tx, ty, tz, nx, ny_, nz_, pk.radius, current, cells, before, frame, inv_h)
+        vx = vy = vz = speed = 0.0                          # a pick out of rock has no force: its speed is not read
+        if d > 0.0:
+            c0, c1, c2 = cross(w0, w1, w2, r0, r1_, r2_)
+            vx, vy, vz = v[0] + c0, v[1] + c1, v[2] + c2
+            speed = math.sqrt(vx * vx + vy * vy + vz * vz)
         area_j = 0.0
+        x = math.inf
+        fc = fn = 0.0
         if pk.relief == 0:
             fc = pk.coef * d * d
             fn = pk.normal_ratio * fc
-            x = math.inf
             for m in range(3):
                 foot[j, 0, m], foot[j, 3, m] = pk.foot[0, m], pk.foot[1, m]
                 foot[j, 1, m] = foot[j, 2, m] = pk.r1[m]
             point[j] = 0
-        else:
+        elif d > 0.0 or point[j] == 0:                      # else out of rock, its footprint the tip already
             inv_v = 1.0 / speed if speed > 0.0 else 0.0     # no travel: no sweep, no section
             d, x, fc, fn, area_j = _chip(j, pk, d, gap, tx, ty, tz, nx, ny_, nz_, vy * inv_v, vz * inv_v, R, current,
                                          cells, before, frame, inv_h, foot, point)
