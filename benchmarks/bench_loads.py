@@ -5,7 +5,9 @@ the memory of a long run.
 
 Workload: the cutting-cycle preset (transverse-72, 72 picks, 60 s at 500 Hz) in the sandstone-60 rock (the
 relief model), and the same rock with the classic Evans force (the full-band footprint, no relief scan).
-Figures, each the best of several repetitions on one thread:
+Figures, each the best of several repetitions on one thread, as a wall-clock rate and as CPU time per
+pick-state (this shared machine's other processes slow the wall clock; the CPU time is the steadier figure
+under load, and the load average is printed before and after):
 
 - the kinematics kernel alone on the same states and picks (loop, links, pick position, velocity and
   acceleration) -- the reference the cutting is compared with;
@@ -21,6 +23,7 @@ Figures, each the best of several repetitions on one thread:
 from __future__ import annotations
 
 import argparse
+import os
 import subprocess
 import sys
 import time
@@ -28,7 +31,7 @@ import time
 import numpy as np
 
 import roadheader as rh
-from bench_kernel import best, machine_info
+from bench_kernel import machine_info
 from roadheader.cutting import kernel as cut_kernel
 from roadheader.cutting import layout as cut_layout
 from roadheader.cutting.loads import CutPicks, LoadsRun, cutting_loads, head_range
@@ -49,8 +52,22 @@ def head_links(machine, scenario) -> tuple[np.ndarray, np.ndarray]:
     return np.ascontiguousarray(res.links.pack()[:, HEAD]), np.diff(t, prepend=t[0])
 
 
-def cut_only(machine, scenario, rock, head, dt, resolution=DEFAULT_RESOLUTION) -> float:
-    """Seconds the cutting kernel takes over the whole run (fresh rock, chunks of CHUNK states)."""
+def least(runs) -> tuple[float, float]:
+    """The least wall-clock and the least CPU seconds of runs timed as (wall, CPU)."""
+    runs = list(runs)
+    return min(w for w, _ in runs), min(c for _, c in runs)
+
+
+def timed(f) -> tuple[float, float]:
+    """The wall-clock and CPU seconds of a call of ``f``."""
+    wall, cpu = time.perf_counter(), time.process_time()
+    f()
+    return time.perf_counter() - wall, time.process_time() - cpu
+
+
+def cut_only(machine, scenario, rock, head, dt, resolution=DEFAULT_RESOLUTION) -> tuple[float, float]:
+    """Seconds the cutting kernel takes over the whole run (fresh rock, chunks of CHUNK states; the kernel's
+    calls only, not the grid's set-up): wall clock and the process's CPU."""
     cp = CutPicks.of(machine, rock)
     z, y, _ = head_range(machine, StateSource(scenario))
     r = cp.reach
@@ -62,14 +79,14 @@ def cut_only(machine, scenario, rock, head, dt, resolution=DEFAULT_RESOLUTION) -
            np.empty((CHUNK, p)), np.empty((CHUNK, p, 3))]
     # (STATE.size, k) C-contiguous, as LoadsRun passes it: a strided slice would be a compile of its own
     states = {k: np.empty((cut_layout.STATE.size, k)) for k in {CHUNK, (head.shape[0] - 1) % CHUNK + 1}}
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     for lo in range(0, head.shape[0], CHUNK):
         h, d = head[lo:lo + CHUNK], dt[lo:lo + CHUNK]
         k = h.shape[0]
         depth, relief, area, Fc, Fn, F = out
         cut_kernel.cut(h, d, cp.records, s.cells, s.before, frame, run, carry, depth[:k], relief[:k], area[:k],
                        Fc[:k], Fn[:k], F[:k], states[k], lo + CHUNK >= head.shape[0])
-    return time.perf_counter() - start
+    return time.perf_counter() - start, time.process_time() - cpu
 
 
 def kinematics_only(machine, scenario):
@@ -91,11 +108,9 @@ def kinematics_only(machine, scenario):
     return run
 
 
-def whole_run(machine, scenario, rock) -> float:
-    start = time.perf_counter()
+def whole_run(machine, scenario, rock) -> None:
     for _ in LoadsRun(machine, scenario, rock):
         pass
-    return time.perf_counter() - start
 
 
 def long_run_memory(minutes: float) -> str:
@@ -143,23 +158,29 @@ def main() -> None:
     print(f"workload: {scenario.name} on {machine.name} ({machine.n_picks} picks) in {rock.name}, "
           f"{scenario.n_states} states ({scenario.duration:g} s at {1 / scenario.dt:g} Hz), one thread, "
           f"best of {args.reps}")
-    kin = n_ps / best(kinematics_only(machine, scenario), args.reps)
-    cut = n_ps / min(cut_only(machine, scenario, rock, head, dt) for _ in range(args.reps))
-    run = n_ps / best(lambda: whole_run(machine, scenario, rock), args.reps)
-    print(f"  kinematics kernel (picks' position, velocity, acceleration): {kin / 1e6:7.1f} M pick-states/s")
-    print(f"  cutting kernel (depth, forces, head loads, rock update)    : {cut / 1e6:7.1f} M pick-states/s "
-          f"({kin / cut:.1f}x the kinematics' time)")
+    print(f"  load average before: {os.getloadavg()[0]:.2f}")
+
+    def line(what, seconds, ref=None, n=n_ps):
+        wall, cpu = seconds
+        against = "" if ref is None else f" ({cpu / ref:.1f}x the kinematics' CPU time)"
+        print(f"  {what:59s}: {n / wall / 1e6:7.1f} M pick-states/s, {1e9 * cpu / n:6.1f} ns CPU each{against}")
+
+    kinematics = kinematics_only(machine, scenario)
+    kin = least(timed(kinematics) for _ in range(args.reps))
+    line("kinematics kernel (picks' position, velocity, acceleration)", kin)
+    line("cutting kernel (depth, forces, head loads, rock update)",
+         least(cut_only(machine, scenario, rock, head, dt) for _ in range(args.reps)), kin[1])
     evans = Rock(rock.name + " (evans)", ucs=rock.ucs, bts=rock.bts, face_x=rock.face_x)
     cut_only(machine, scenario.replace(duration=0.1), evans, head[:50], dt[:50])
-    classic = n_ps / min(cut_only(machine, scenario, evans, head, dt) for _ in range(args.reps))
-    print(f"  cutting kernel, classic Evans force (no relief scan)        : {classic / 1e6:7.1f} M pick-states/s "
-          f"({kin / classic:.1f}x the kinematics' time)")
-    print(f"  whole loads run (head kinematics + cutting + sums)          : {run / 1e6:7.1f} M pick-states/s")
+    line("cutting kernel, classic Evans force (no relief scan)",
+         least(cut_only(machine, scenario, evans, head, dt) for _ in range(args.reps)), kin[1])
+    line("whole loads run (head kinematics + cutting + sums)",
+         least(timed(lambda: whole_run(machine, scenario, rock)) for _ in range(args.reps)), kin[1])
     fast = scenario.replace(dt=0.001, duration=short_s / 2) if args.short else scenario.replace(dt=0.001)
     head1k, dt1k = head_links(machine, fast)
-    cut1k = fast.n_states * machine.n_picks / min(cut_only(machine, fast, rock, head1k, dt1k)
-                                                  for _ in range(args.reps))
-    print(f"  cutting kernel at 1 kHz                                     : {cut1k / 1e6:7.1f} M pick-states/s")
+    line("cutting kernel at 1 kHz", least(cut_only(machine, fast, rock, head1k, dt1k) for _ in range(args.reps)),
+         n=fast.n_states * machine.n_picks)
+    print(f"  load average after: {os.getloadavg()[0]:.2f}")
     z, y, _ = head_range(machine, StateSource(scenario))
     r = CutPicks.of(machine, rock).reach
     grid = RockSurface.covering((z[0] - r, z[1] + r), (y[0] - r, y[1] + r), DEFAULT_RESOLUTION, rock.face_x)
