@@ -6,9 +6,10 @@ same states, in the same run.
 Workload: transverse-72 in sandstone-60 at dt = 2 ms, the controller at 100 Hz (servos, feed governor, profile
 guard with its estimator), in process on one core:
 
-- full: the automatic cycle of the 4.5 x 3.5 m rectangle (rect-4.5x3.5; the plan and a 60 mm web), as far as it
-  runs (a cycle that stops early is timed over what it ran, and says so); ``--prefix S``: its first S s of
-  machine time only (the cycle given up there: the same states as the whole cycle's up to S);
+- full: the automatic cycle of the 4.5 x 3.5 m rectangle (rect-4.5x3.5; the plan, and the web ``roadheader cut``
+  takes by default, the head's width, or ``--web MM``), as far as it runs (a cycle that stops early is timed over
+  what it ran, and says so); ``--prefix S``: its first S s of machine time only (the cycle
+  given up there: the same states as the whole cycle's up to S);
 - ``--short`` (what CI runs): a 20 mm sump and a 100 mm slew (about 8 s of machine time);
 - beside each: ``drive`` open loop under the commands the cycle gave (its ``u_H, u_Y, u_S`` columns), from the
   same start in the same placed rock, which steps the same states without the controller: the difference is the
@@ -30,7 +31,7 @@ import numpy as np
 
 import roadheader as rh
 from bench_kernel import machine_info
-from roadheader.control.cycle import APPROACH, Path, head_front, place, run_cycle
+from roadheader.control.cycle import APPROACH, Path, default_web, head_front, place, run_cycle
 from roadheader.dynamics.drive import drive
 from roadheader.guidance.pose import Pose
 from roadheader.planning.workspace import section_floor
@@ -43,8 +44,8 @@ def short(m, rock, section):
     return lambda: run_cycle(m, placed, path, section, Pose.of_section(section_floor(m, section), 0.0, 0.0))
 
 
-def whole(m, rock, section, prefix):
-    at = place(m, rock, section, web=60.0)           # cut_cycle's plan and placement, left out of the time
+def whole(m, rock, section, prefix, web):
+    at = place(m, rock, section, web=web)            # cut_cycle's plan and placement, left out of the time
     return lambda: run_cycle(m, at.rock, at.path, section, at.pose, timeout=prefix)
 
 
@@ -53,10 +54,12 @@ def main() -> None:
     ap.add_argument("--short", action="store_true", help="a 20 mm sump and a 100 mm slew instead of the section")
     ap.add_argument("--prefix", type=float, default=None, metavar="S",
                     help="time the section's cycle over its first S s of machine time only")
+    ap.add_argument("--web", type=float, default=None, metavar="MM",
+                    help="the section's web (default: the cut command's, the head's width)")
     args = ap.parse_args()
     print(f"machine: {machine_info()}")
     m, rock, section = rh.load_machine("transverse-72"), rh.load_rock("sandstone-60"), rh.load_section("rect-4.5x3.5")
-    run = short(m, rock, section) if args.short else whole(m, rock, section, args.prefix)
+    run = short(m, rock, section) if args.short else whole(m, rock, section, args.prefix, args.web)
     if not args.short:
         short(m, rock, section)()                                  # the warm-up: compile / load the kernels
     begin, begin_cpu = time.perf_counter(), time.process_time()
@@ -65,7 +68,8 @@ def main() -> None:
     load = os.getloadavg()[0]
     tab = cycle.table
     t_sim = float(tab["t"].iloc[-1])
-    what = ("short cycle (20 mm sump, 100 mm slew)" if args.short else "rect-4.5x3.5 cycle (60 mm web)" +
+    web = args.web or default_web(m)
+    what = ("short cycle (20 mm sump, 100 mm slew)" if args.short else f"rect-4.5x3.5 cycle ({web:g} mm web)" +
             (f", its first {args.prefix:g} s" if args.prefix is not None else ", the whole section"))
     print(f"workload: {m.name} in {rock.name}, {what}, dt 2 ms, controller at 100 Hz; load average {load:.1f} on "
           f"{os.cpu_count()} cores")
