@@ -7,7 +7,7 @@ Workload: transverse-72 in sandstone-60 at dt = 2 ms, the controller at 100 Hz (
 guard with its estimator), in process on one core:
 
 - full: the automatic cycle of the 4.5 x 3.5 m rectangle (rect-4.5x3.5; the plan, and the web ``roadheader cut``
-  takes by default, the head's width, or ``--web MM``), as far as it runs (a cycle that stops early is timed over
+  takes by default, half the head's largest tip radius, or ``--web MM``), as far as it runs (a cycle that stops early is timed over
   what it ran, and says so); ``--prefix S``: its first S s of machine time only (the cycle
   given up there: the same states as the whole cycle's up to S);
 - ``--short`` (what CI runs): a 20 mm sump and a 100 mm slew (about 8 s of machine time);
@@ -55,7 +55,7 @@ def main() -> None:
     ap.add_argument("--prefix", type=float, default=None, metavar="S",
                     help="time the section's cycle over its first S s of machine time only")
     ap.add_argument("--web", type=float, default=None, metavar="MM",
-                    help="the section's web (default: the cut command's, the head's width)")
+                    help="the section's web (default: the cut command's, half the head's largest tip radius)")
     args = ap.parse_args()
     print(f"machine: {machine_info()}")
     m, rock, section = rh.load_machine("transverse-72"), rh.load_rock("sandstone-60"), rh.load_section("rect-4.5x3.5")
