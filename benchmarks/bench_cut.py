@@ -7,8 +7,8 @@ Workload: transverse-72 in sandstone-60 at dt = 2 ms, the controller at 100 Hz (
 guard with its estimator), in process on one core:
 
 - full: the automatic cycle of the 4.5 x 3.5 m rectangle (rect-4.5x3.5; the plan, and the web ``roadheader cut``
-  takes by default, half the head's largest tip radius, or ``--web MM``), as far as it runs (a cycle that stops early is timed over
-  what it ran, and says so); ``--prefix S``: its first S s of machine time only (the cycle
+  takes by default, half the head's largest tip radius, or ``--web MM``), as far as it runs (a cycle that stops
+  early is timed over what it ran, and says so); ``--prefix S``: its first S s of machine time only (the cycle
   given up there: the same states as the whole cycle's up to S);
 - ``--short`` (what CI runs): a 20 mm sump and a 100 mm slew (about 8 s of machine time);
 - beside each: ``drive`` open loop under the commands the cycle gave (its ``u_H, u_Y, u_S`` columns), from the
