@@ -236,9 +236,9 @@ def test_relief_caps_the_chambers_and_the_end_stops_hold():
     f = model.function(Commands(np.array([0.0]), np.zeros((1, 3))), wrench=[0.0, -1.0e5, 0.0, 0.0, 0.0, 0.0])
     sol = solve_ivp(f, (0.0, 0.4), x0, method="Radau", rtol=1e-6, atol=hk.ATOL * 10, max_step=0.01)
     p_cap = sol.y[hk.P0 + 2] / MPA
-    relief = BASE.actuators.hydraulics.relief_pressure
-    assert p_cap.max() > relief                                       # the relief opened
-    assert p_cap.max() <= relief + BASE.actuators.hydraulics.relief_override
+    relief, override, _ = BASE.actuators.hydraulics.port_relief("lift")
+    assert p_cap.max() > relief                                       # the lift's port relief opened
+    assert p_cap.max() <= relief + override
     assert sol.y[hk.Q0 + 1, -1] < x0[hk.Q0 + 1] - 1e-3                # and the boom gave way through it
 
 
@@ -265,8 +265,9 @@ def counterbalanced(machine=BASE, setting=25.0, **lift):
     return ideal(variant(machine, lift=dict(counterbalance_a=setting, counterbalance_b=setting, **lift)))
 
 
-def run_from(machine, x, u, duration, dt=0.002, wrench=np.zeros(6)):
-    """The compiled integrator from state ``x`` under the commands ``u`` held: (t, states, cavitation clamps)."""
+def run_from(machine, x, u, duration, dt=0.002, wrench=np.zeros(6), energies=False):
+    """The compiled integrator from state ``x`` under the commands ``u`` held: (t, states, cavitation clamps), and
+    with ``energies`` the energy terms ``(n, N_E)`` J."""
     model = ForwardModel.of(machine)
     n = int(round(duration / dt)) + 1
     t = np.linspace(0.0, duration, n)
@@ -278,7 +279,7 @@ def run_from(machine, x, u, duration, dt=0.002, wrench=np.zeros(6)):
                                np.empty((hk.N_X, hk.N_X)), stats, np.zeros(hk.N_E), np.full(hk.N_X, np.nan), xs, acc,
                                auxs, energies, clamps)
     assert status == hk.STEP_OK and row == n
-    return t, xs, clamps
+    return (t, xs, clamps, energies) if energies else (t, xs, clamps)
 
 
 def held_by_the_cap(model, l_Y=2000.0):
@@ -345,3 +346,66 @@ def test_energy_balances_with_the_counterbalance_valves():
     e = d.energy.iloc[-1]
     assert e["counterbalance"] > 1e2
     assert abs(e["residual"]) < 1e-3 * e["pump"]
+
+
+def port_reliefs(machine=BASE, **lift):
+    """``machine``'s lift with its own port reliefs (``relief_pressure``, ``relief_override``, ``relief_flow``)."""
+    return variant(machine, lift=lift)
+
+
+def test_a_port_relief_passes_its_flow_by_the_law():
+    """At rest with the valve closed, the lift's cap side above its port relief's cracking pressure: the chamber's
+    pressure falls by ``beta / V_a (Q_leak + Q_relief)`` with ``Q_relief = relief_flow (p - relief_pressure) /
+    relief_override`` (by hand: 24 MPa against 23 MPa and 800 L/min at 2 MPa over it, 400 L/min); below it none
+    passes, and the other actuators keep the [hydraulics] table's reliefs."""
+    m = ideal(port_reliefs(relief_pressure=23.0, relief_override=2.0, relief_flow=800.0))
+    model = ForwardModel.of(m)
+    h = m.actuators.hydraulics
+    assert h.port_relief("lift") == (23.0, 2.0, 800.0) and h.port_relief("slew") == (25.0, 1.0, 250.0)
+    x = model.start(0.0, 1900.0, 1700.0)
+    Aa = h.lift.areas[0] * 1e-6
+    Va = h.lift.dead_volume_a * 1e-3 + Aa * (x[hk.Q0 + 1] - model.par[hk.X_MIN + 1])
+    for p, flow in ((24.0, 400.0), (22.5, 0.0)):
+        x[hk.P0 + 2] = p * MPA
+        dx, _ = model.rhs(0.0, x)
+        q = -dx[hk.P0 + 2] * Va / model.par[hk.BETA] * 6e4                     # L/min out of the cap side
+        assert q == pytest.approx(flow, abs=1e-3 * 400.0)
+    with pytest.raises(InputError, match=r"^hydraulics.lift.relief_pressure = 20 MPa is below supply_pressure = 21"):
+        port_reliefs(relief_pressure=20.0)
+    with pytest.raises(InputError, match="relief_flow"):
+        CylinderDrive(relief_flow=-1.0)
+
+
+def shock(machine, speed=0.15, duration=0.15):
+    """The boom falling at ``speed`` m/s onto its lift's closed valve (the head's bounce out of the rock, as the
+    whole section's cycle has it): (t, states, energies)."""
+    model = ForwardModel.of(machine)
+    x = model.start(0.0, 1900.0, 1700.0)
+    x[hk.V0 + 1] = -speed
+    t, xs, clamps, e = run_from(machine, x, [0.0, 0.0, 0.0], duration, energies=True)
+    return t, xs, e
+
+
+def test_the_lifts_port_relief_holds_a_shock_within_its_full_flow_pressure_and_the_energy_balances():
+    """The cap side's oil stops the falling boom: with the [hydraulics] reliefs (25 MPa cracking, 1 MPa at 250 L/min)
+    it rises above the cylinders' 25 MPa rating; with the lift's port reliefs (23 MPa, 800 L/min at 25 MPa) it stays
+    below ``23 + 2 A_a v / 800 L/min`` (the whole of the falling cap's flow through them) and the boom gives way
+    further; the reliefs' loss is in the energy balance."""
+    rating = BASE.actuators.drives.cylinder_pressure
+    bare = variant(lift=dict(relief_pressure=None, relief_override=None, relief_flow=None))
+    assert bare.actuators.hydraulics.port_relief("lift") == (25.0, 1.0, 250.0)
+    _, xs0, _ = shock(bare)
+    assert xs0[:, hk.P0 + 2].max() / MPA > rating
+    m = port_reliefs(relief_pressure=23.0, relief_override=2.0, relief_flow=800.0)
+    t, xs, e = shock(m)
+    Aa = m.actuators.hydraulics.lift.areas[0] * 1e-6
+    peak = xs[:, hk.P0 + 2].max() / MPA
+    assert 23.0 < peak <= 23.0 + 2.0 * Aa * 0.15 * 6e4 / 800.0 <= rating
+    assert xs[:, hk.Q0 + 1].min() < xs0[:, hk.Q0 + 1].min()                    # it yields
+    model = ForwardModel.of(m)
+    kp = np.empty((t.size, 2))
+    hk.kinetic_potential(xs, model.geo, model.par, model.mass, model.com, model.inertia, model.gravity, kp)
+    sinks = kp[-1] - kp[0]
+    residual = e[-1, hk.E_PUMP] + e[-1, hk.E_MOTOR] - sinks.sum() - e[-1, hk.E_COMP:].sum()
+    assert e[-1, hk.E_RELIEF] > 100.0                                           # J: the shock went through them
+    assert abs(residual) < 1e-3 * (e[-1, hk.E_RELIEF] + abs(sinks).sum())

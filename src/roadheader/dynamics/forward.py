@@ -178,6 +178,9 @@ class ForwardModel:
         put("cb_ratio", [d.pilot_ratio for d in drives])
         put("cb_band", [d.counterbalance_band * MPA for d in drives])
         put("k_cb", [d.counterbalance_flow * LPM / np.sqrt(d.valve_dp * MPA) for d in drives])
+        ports = np.array([hyd.port_relief(name) for name in HYDRAULIC])          # MPa, MPa, L/min
+        put("p_port", ports[:, 0] * MPA)
+        put("k_port", ports[:, 2] * LPM / (ports[:, 1] * MPA))
         for name, value in (("p_supply", hyd.supply_pressure * MPA), ("p_tank", hyd.tank_pressure * MPA),
                             ("beta", hyd.bulk_modulus * MPA), ("p_relief", hyd.relief_pressure * MPA),
                             ("k_relief", hyd.relief_flow * LPM / (hyd.relief_override * MPA)),
@@ -285,11 +288,12 @@ class ForwardModel:
         G = self.forces(x)[1][0]
         pa, pb = equilibrium_pressures(G[:3], self.par[hk.PARAMS.slice("area_a")], self.par[hk.PARAMS.slice("area_b")],
                                        p_s, p_t)
-        if (pa > self.par[hk.P_RELIEF]).any() or (pb > self.par[hk.P_RELIEF]).any():
-            k = int(np.argmax(np.maximum(pa, pb)))
+        ports = self.par[hk.PARAMS.slice("p_port")]
+        if (pa > ports).any() or (pb > ports).any():
+            k = int(np.argmax(np.maximum(pa, pb) - ports))
             raise OutOfBoundsError(f"at this start the {HYDRAULIC[k]} cylinders cannot hold gravity "
-                                   f"({G[k] / 1e3:.4g} kN) below the relief setting "
-                                   f"({self.par[hk.P_RELIEF] / MPA:g} MPa)", key=STROKES[HYDRAULIC[k]])
+                                   f"({G[k] / 1e3:.4g} kN) below their relief setting "
+                                   f"({ports[k] / MPA:g} MPa)", key=STROKES[HYDRAULIC[k]])
         x[hk.P0:hk.P0 + 6:2], x[hk.P0 + 1:hk.P0 + 6:2] = pa, pb
         return x
 

@@ -28,8 +28,9 @@ Hydraulics per actuator (zero-lapped 4/3 valve, opening u > 0 connects the suppl
 
 The supply line ``dp_s/dt = beta / V_s (Q_pump - sum of the valves' supply flows - Q_relief_s)``, the pump's
 flow falling from its largest to none over the compensator band below its setting (the supply pressure, or for a
-load-sensing pump the highest working port's pressure plus the margin).  Reliefs (supply and every chamber) pass
-``K_r smooth_plus(p - p_relief)`` to tank.  Near absolute zero the oil's effective bulk modulus falls to a
+load-sensing pump the highest working port's pressure plus the margin).  Reliefs pass ``K_r smooth_plus(p -
+p_relief)`` to tank: the supply's at the power unit's setting, each chamber's (``Q_relief_a``, ``Q_relief_b``: the
+port reliefs, between the valve and the cylinder) at its actuator's own ``p_port``, ``k_port``.  Near absolute zero the oil's effective bulk modulus falls to a
 hundredth of itself (``beta (x + b/100) / (x + b)``, x the absolute pressure, b = CAVITATION_BAND), so a chamber
 slows to a crawl as it nears vacuum (the step's clamp holds it there) and recovers as oil flows back; the
 integrator counts, per step, the chambers within the band (cavitating).
@@ -73,10 +74,11 @@ PARAMS = Layout(("area_a", 3), ("area_b", 3), ("x_min", 3), ("x_max", 3), ("dead
                 ("load_sensing", 1), ("margin", 1), ("band", 1), ("v_supply", 1), ("dp_laminar", 1), ("v_friction", 1),
                 ("k_stop", 1), ("c_stop", 1), ("rho", 1), ("motor_on", 1), ("w_sync", 1), ("t_break", 1),
                 ("s_break", 1), ("j_drive", 1), ("p_vacuum", 1), ("cb_a", 3), ("cb_b", 3), ("cb_ratio", 3),
-                ("cb_band", 3), ("k_cb", 3))
+                ("cb_band", 3), ("k_cb", 3), ("p_port", 3), ("k_port", 3))
 (A_A, A_B, X_MIN, X_MAX, DEAD_A, DEAD_B, K_VALVE, W_VALVE, LEAK, F_COULOMB, F_VISCOUS, P_SUPPLY, P_TANK, BETA,
  P_RELIEF, K_RELIEF, Q_PUMP, LOAD_SENSING, MARGIN, BAND, V_SUPPLY, DP_LAMINAR, V_FRICTION, K_STOP, C_STOP, RHO,
- MOTOR_ON, W_SYNC, T_BREAK, S_BREAK, J_DRIVE, P_VACUUM, CB_A, CB_B, CB_RATIO, CB_BAND, K_CB) = PARAMS.offsets
+ MOTOR_ON, W_SYNC, T_BREAK, S_BREAK, J_DRIVE, P_VACUUM, CB_A, CB_B, CB_RATIO, CB_BAND, K_CB, P_PORT,
+ K_PORT) = PARAMS.offsets
 #: What the right-hand side reports beside the derivatives (per state of a run): the valves' flows into the cap
 #: sides (m^3/s), the net hydraulic forces on the rods (pressures times areas less friction, N), the end stops'
 #: forces (N), the generalized forces of the rock (``Q_cut``, N and N m), the motor torque (N m), the pump's
@@ -314,8 +316,9 @@ def rhs(x, cmd, wrench, geo, par, mass, com, inertia, gravity, ws, dx, aux):
             p_load = max(p_load, p_port)
         supply_draw += q_in
         q_leak = par[LEAK + k] * (pa - pb)
-        q_ra = k_r * _plus(pa - p_r, eps)
-        q_rb = k_r * _plus(pb - p_r, eps)
+        k_port, p_port = par[K_PORT + k], par[P_PORT + k]
+        q_ra = k_port * _plus(pa - p_port, eps)
+        q_rb = k_port * _plus(pb - p_port, eps)
         returned += q_out + q_ra + q_rb
         net_a = Qa - Aa * vk - q_leak - q_ra
         net_b = Qb + Ab * vk + q_leak - q_rb

@@ -241,7 +241,16 @@ class CylinderDrive:
       ``valve_flow``): Sun Hydraulics' counterbalance cartridges ("pilot assist at port 3 lowers the effective
       setting of the relief at a rate determined by the pilot ratio"; set at least 1.3 times the largest load-induced
       pressure; standard ratios 3:1, 4.5:1, 10:1) with the spring chamber vented to tank (Sun's vented models;
-      Hopsan's HydraulicOverCenterValve has the same opening law, ``p_1 - p_ref + a_ratio p_control``).
+      Hopsan's HydraulicOverCenterValve has the same opening law, ``p_1 - p_ref + a_ratio p_control``);
+    - ``relief_pressure``, ``relief_override`` MPa and ``relief_flow`` L/min: the port (shock) reliefs of this
+      actuator's two chambers, between the valve and the cylinders (so they act with the valve closed or
+      metering: a cushion or shock valve, "located between the control valve and the actuator", which the main
+      relief cannot be when the valve is in neutral): each cracks at ``relief_pressure`` and passes
+      ``relief_flow`` at ``relief_override`` above it, in proportion (:class:`Hydraulics`' law); None (the
+      default): the ``[hydraulics]`` table's ``relief_*`` (:meth:`Hydraulics.port_relief`).  A setting whose
+      full flow, ``relief_pressure + relief_override``, is the cylinders' rating holds the chambers within it
+      while the flow is within ``relief_flow`` (transverse-72's lift: 23 MPa, 800 L/min at 2 MPa over it,
+      docs/guides/control.md); a shock that asks more flow makes the cylinder give way, as a real one does.
 
     ``A_a = count pi bore^2 / 4`` and ``A_b = count pi (bore^2 - rod^2) / 4`` (mm^2) are :attr:`areas`.
     """
@@ -262,6 +271,9 @@ class CylinderDrive:
     pilot_ratio: float = DEFAULT_PILOT_RATIO
     counterbalance_band: float = DEFAULT_COUNTERBALANCE_BAND
     counterbalance_flow: float | None = None
+    relief_pressure: float | None = None
+    relief_override: float | None = None
+    relief_flow: float | None = None
 
     def __post_init__(self):
         object.__setattr__(self, "count", checks.integer(self.count, "count", lo=1, hi=MAX_LIFT_CYLINDERS))
@@ -281,6 +293,10 @@ class CylinderDrive:
         object.__setattr__(self, "counterbalance_flow", self.valve_flow if self.counterbalance_flow is None
                            else self.counterbalance_flow)
         _checked(self, "counterbalance_flow", "L/min", MAX_FLOW)
+        for key, unit, hi in (("relief_pressure", "MPa", MAX_PRESSURE), ("relief_override", "MPa", MAX_PRESSURE),
+                              ("relief_flow", "L/min", MAX_FLOW)):
+            if getattr(self, key) is not None:
+                _checked(self, key, unit, hi)
 
     @property
     def counterbalanced(self) -> bool:
@@ -305,7 +321,8 @@ class Hydraulics:
       the pump's largest, which the valves share) down to none over the last ``compensator_band`` MPa;
     - ``tank_pressure`` MPa: the return line's;
     - ``bulk_modulus`` MPa: effective, the oil's with the hoses' and the entrained air's compliance;
-    - ``relief_pressure`` MPa: the relief valves' setting, on the supply and on every chamber (port reliefs);
+    - ``relief_pressure`` MPa: the relief valves' setting, on the supply and on every chamber (port reliefs,
+      unless an actuator's :class:`CylinderDrive` sets its own);
       each passes ``relief_flow`` L/min (default ``pump_flow``) at ``relief_override`` MPa above its setting,
       in proportion, so a chamber stays below ``relief_pressure + relief_override`` while its flow is within
       ``relief_flow``;
@@ -357,6 +374,12 @@ class Hydraulics:
         if self.tank_pressure >= self.supply_pressure:
             raise InputError(f"tank_pressure = {self.tank_pressure:g} MPa must be below supply_pressure = "
                              f"{self.supply_pressure:g} MPa", key="tank_pressure")
+        for name in HYDRAULIC:                              # an actuator's own setting (the table's is the supply's too)
+            p = self.drive(name).relief_pressure
+            if p is not None and p < self.supply_pressure:
+                raise InputError(f"hydraulics.{name}.relief_pressure = {p:g} MPa is below supply_pressure = "
+                                 f"{self.supply_pressure:g} MPa: its port reliefs would pass the pump's flow to tank "
+                                 "whenever its valve opens; give at least the supply's", key=f"{name}.relief_pressure")
         if self.bulk_modulus < 10.0:
             raise InputError(f"bulk_modulus = {self.bulk_modulus:g} MPa is no liquid's (mineral oil's is about "
                              "1400-1800 MPa, an effective one with hoses and air 500-1500); give at least 10 MPa",
@@ -365,6 +388,13 @@ class Hydraulics:
     def drive(self, name: str) -> CylinderDrive:
         """The :class:`CylinderDrive` of ``name`` (one of :data:`HYDRAULIC`)."""
         return getattr(self, checks.choice(name, "actuator", HYDRAULIC))
+
+    def port_relief(self, name: str) -> tuple[float, float, float]:
+        """The port reliefs of actuator ``name``'s chambers: cracking pressure MPa, override MPa and the flow L/min
+        at it (:class:`CylinderDrive`'s own ``relief_*``, each defaulting to this table's)."""
+        d = self.drive(name)
+        return tuple(float(getattr(self, k) if getattr(d, k) is None else getattr(d, k))
+                     for k in ("relief_pressure", "relief_override", "relief_flow"))
 
 
 @value_class
