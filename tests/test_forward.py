@@ -220,7 +220,7 @@ def test_two_integrators_agree_on_a_cutting_run():
 def test_relief_caps_the_chambers_and_the_end_stops_hold():
     # the pump set above the relief: the supply relief caps it (a relief passes relief_flow at its override: sized,
     # as reliefs are, for more than the pump's flow, since a cylinder driven into its stop surges back)
-    m = variant(supply_pressure=30.0, relief_pressure=22.0, relief_override=1.0, relief_flow=500.0)
+    m = variant(supply_pressure=30.0, relief_pressure=22.0, relief_override=1.0, relief_flow=500.0, lift=TABLE_RELIEFS)
     push = Commands(np.array([0.0]), np.array([[0.0, 0.0, 1.0]]))
     d = drive(m, push, duration=3.0, start={"l_S": 1800.0})
     p = d.table[[f"p_{s}_{X}" for s in "ab" for X in "HYS"] + ["p_s"]].to_numpy()
@@ -265,9 +265,9 @@ def counterbalanced(machine=BASE, setting=25.0, **lift):
     return ideal(variant(machine, lift=dict(counterbalance_a=setting, counterbalance_b=setting, **lift)))
 
 
-def run_from(machine, x, u, duration, dt=0.002, wrench=np.zeros(6), energies=False):
+def run_from(machine, x, u, duration, dt=0.002, wrench=np.zeros(6), with_energy=False):
     """The compiled integrator from state ``x`` under the commands ``u`` held: (t, states, cavitation clamps), and
-    with ``energies`` the energy terms ``(n, N_E)`` J."""
+    ``with_energy`` the energy terms ``(n, N_E)`` J."""
     model = ForwardModel.of(machine)
     n = int(round(duration / dt)) + 1
     t = np.linspace(0.0, duration, n)
@@ -279,7 +279,7 @@ def run_from(machine, x, u, duration, dt=0.002, wrench=np.zeros(6), energies=Fal
                                np.empty((hk.N_X, hk.N_X)), stats, np.zeros(hk.N_E), np.full(hk.N_X, np.nan), xs, acc,
                                auxs, energies, clamps)
     assert status == hk.STEP_OK and row == n
-    return (t, xs, clamps, energies) if energies else (t, xs, clamps)
+    return (t, xs, clamps, energies) if with_energy else (t, xs, clamps)
 
 
 def held_by_the_cap(model, l_Y=2000.0):
@@ -348,6 +348,10 @@ def test_energy_balances_with_the_counterbalance_valves():
     assert abs(e["residual"]) < 1e-3 * e["pump"]
 
 
+#: A drive's keys that leave its port reliefs to the [hydraulics] table's.
+TABLE_RELIEFS = dict(relief_pressure=None, relief_override=None, relief_flow=None)
+
+
 def port_reliefs(machine=BASE, **lift):
     """``machine``'s lift with its own port reliefs (``relief_pressure``, ``relief_override``, ``relief_flow``)."""
     return variant(machine, lift=lift)
@@ -376,31 +380,34 @@ def test_a_port_relief_passes_its_flow_by_the_law():
         CylinderDrive(relief_flow=-1.0)
 
 
-def shock(machine, speed=0.15, duration=0.15):
+def shock(machine, speed=0.25, duration=0.15):
     """The boom falling at ``speed`` m/s onto its lift's closed valve (the head's bounce out of the rock, as the
     whole section's cycle has it): (t, states, energies)."""
     model = ForwardModel.of(machine)
     x = model.start(0.0, 1900.0, 1700.0)
     x[hk.V0 + 1] = -speed
-    t, xs, clamps, e = run_from(machine, x, [0.0, 0.0, 0.0], duration, energies=True)
+    t, xs, clamps, e = run_from(machine, x, [0.0, 0.0, 0.0], duration, with_energy=True)
     return t, xs, e
 
 
 def test_the_lifts_port_relief_holds_a_shock_within_its_full_flow_pressure_and_the_energy_balances():
     """The cap side's oil stops the falling boom: with the [hydraulics] reliefs (25 MPa cracking, 1 MPa at 250 L/min)
-    it rises above the cylinders' 25 MPa rating; with the lift's port reliefs (23 MPa, 800 L/min at 25 MPa) it stays
-    below ``23 + 2 A_a v / 800 L/min`` (the whole of the falling cap's flow through them) and the boom gives way
-    further; the reliefs' loss is in the energy balance."""
+    it rises above the cylinders' 25 MPa rating; with transverse-72's lift port reliefs (23 MPa, 800 L/min at 25
+    MPa) it stays
+    below it and below ``23 + 2 A_a v / 800 L/min`` (the whole of the falling cap's flow through them), and the boom
+    gives way further; the reliefs' loss is in the energy balance.  (250 mm/s: the whole section's cycle saw the
+    lift fall at up to 190 mm/s under the rock's pulse.)"""
     rating = BASE.actuators.drives.cylinder_pressure
-    bare = variant(lift=dict(relief_pressure=None, relief_override=None, relief_flow=None))
+    bare = variant(lift=TABLE_RELIEFS)
     assert bare.actuators.hydraulics.port_relief("lift") == (25.0, 1.0, 250.0)
     _, xs0, _ = shock(bare)
     assert xs0[:, hk.P0 + 2].max() / MPA > rating
-    m = port_reliefs(relief_pressure=23.0, relief_override=2.0, relief_flow=800.0)
+    m = BASE                                                                    # the preset's port reliefs
+    crack, override, flow = m.actuators.hydraulics.port_relief("lift")
     t, xs, e = shock(m)
     Aa = m.actuators.hydraulics.lift.areas[0] * 1e-6
     peak = xs[:, hk.P0 + 2].max() / MPA
-    assert 23.0 < peak <= 23.0 + 2.0 * Aa * 0.15 * 6e4 / 800.0 <= rating
+    assert crack < peak <= crack + override * Aa * 0.25 * 6e4 / flow and peak < rating
     assert xs[:, hk.Q0 + 1].min() < xs0[:, hk.Q0 + 1].min()                    # it yields
     model = ForwardModel.of(m)
     kp = np.empty((t.size, 2))
