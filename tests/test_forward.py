@@ -24,6 +24,10 @@ from roadheader.model.bodies import Dynamics
 BASE = rh.load_machine("transverse-72")
 
 
+#: A drive's keys without shock reliefs of its own (the [hydraulics] table's alone).
+TABLE_RELIEFS = dict(relief_pressure=None, relief_override=None, relief_flow=None)
+
+
 def variant(machine=BASE, *, gravity=None, **hydraulics):
     """``machine`` with some [hydraulics] keys changed (``lift={...}`` etc. change a drive's keys)."""
     h = machine.actuators.hydraulics
@@ -237,7 +241,7 @@ def test_relief_caps_the_chambers_and_the_end_stops_hold():
     sol = solve_ivp(f, (0.0, 0.4), x0, method="Radau", rtol=1e-6, atol=hk.ATOL * 10, max_step=0.01)
     p_cap = sol.y[hk.P0 + 2] / MPA
     relief, override, _ = BASE.actuators.hydraulics.port_relief("lift")
-    assert p_cap.max() > relief                                       # the lift's port relief opened
+    assert p_cap.max() > relief                                       # the lift's shock relief opened
     assert p_cap.max() <= relief + override
     assert sol.y[hk.Q0 + 1, -1] < x0[hk.Q0 + 1] - 1e-3                # and the boom gave way through it
 
@@ -348,36 +352,38 @@ def test_energy_balances_with_the_counterbalance_valves():
     assert abs(e["residual"]) < 1e-3 * e["pump"]
 
 
-#: A drive's keys that leave its port reliefs to the [hydraulics] table's.
-TABLE_RELIEFS = dict(relief_pressure=None, relief_override=None, relief_flow=None)
-
-
 def port_reliefs(machine=BASE, **lift):
-    """``machine``'s lift with its own port reliefs (``relief_pressure``, ``relief_override``, ``relief_flow``)."""
+    """``machine``'s lift with the shock reliefs ``relief_pressure``, ``relief_override``, ``relief_flow``."""
     return variant(machine, lift=lift)
 
 
 def test_a_port_relief_passes_its_flow_by_the_law():
-    """At rest with the valve closed, the lift's cap side above its port relief's cracking pressure: the chamber's
-    pressure falls by ``beta / V_a (Q_leak + Q_relief)`` with ``Q_relief = relief_flow (p - relief_pressure) /
-    relief_override`` (by hand: 24 MPa against 23 MPa and 800 L/min at 2 MPa over it, 400 L/min); below it none
-    passes, and the other actuators keep the [hydraulics] table's reliefs."""
+    """At rest with the valve closed, the lift's cap side above its shock reliefs' cracking pressure (and below the
+    table's 25 MPa): the chamber's pressure falls by ``beta / V_a (Q_leak + Q_relief)`` with ``Q_relief =
+    relief_flow (p - relief_pressure) / relief_override`` (by hand: 24 MPa against 23 MPa and 800 L/min at 2 MPa
+    over it, 400 L/min); below it nothing at all passes; the other actuators have none."""
     m = ideal(port_reliefs(relief_pressure=23.0, relief_override=2.0, relief_flow=800.0))
     model = ForwardModel.of(m)
     h = m.actuators.hydraulics
-    assert h.port_relief("lift") == (23.0, 2.0, 800.0) and h.port_relief("slew") == (25.0, 1.0, 250.0)
+    assert h.port_relief("lift") == (23.0, 2.0, 800.0) and h.port_relief("slew") is None
+    assert h.lowest_relief("lift") == 23.0 and h.lowest_relief("slew") == 25.0
     x = model.start(0.0, 1900.0, 1700.0)
     Aa = h.lift.areas[0] * 1e-6
     Va = h.lift.dead_volume_a * 1e-3 + Aa * (x[hk.Q0 + 1] - model.par[hk.X_MIN + 1])
-    for p, flow in ((24.0, 400.0), (22.5, 0.0)):
+    for p, flow in ((24.0, 400.0), (22.9, 0.0)):
         x[hk.P0 + 2] = p * MPA
         dx, _ = model.rhs(0.0, x)
         q = -dx[hk.P0 + 2] * Va / model.par[hk.BETA] * 6e4                     # L/min out of the cap side
         assert q == pytest.approx(flow, abs=1e-3 * 400.0)
+    # below the setting the right-hand side is the one without the valves, to the last bit
+    bare = ForwardModel.of(ideal(port_reliefs(**TABLE_RELIEFS)))
+    assert (model.rhs(0.0, x)[0] == bare.rhs(0.0, x)[0]).all()
     with pytest.raises(InputError, match=r"^hydraulics.lift.relief_pressure = 20 MPa is below supply_pressure = 21"):
         port_reliefs(relief_pressure=20.0)
     with pytest.raises(InputError, match="relief_flow"):
         CylinderDrive(relief_flow=-1.0)
+    with pytest.raises(InputError, match="relief_override or relief_flow without relief_pressure"):
+        port_reliefs(relief_pressure=None, relief_flow=500.0)
 
 
 def shock(machine, speed=0.25, duration=0.15):
@@ -392,17 +398,17 @@ def shock(machine, speed=0.25, duration=0.15):
 
 def test_the_lifts_port_relief_holds_a_shock_within_its_full_flow_pressure_and_the_energy_balances():
     """The cap side's oil stops the falling boom: with the [hydraulics] reliefs (25 MPa cracking, 1 MPa at 250 L/min)
-    it rises above the cylinders' 25 MPa rating; with transverse-72's lift port reliefs (23 MPa, 800 L/min at 25
-    MPa) it stays
-    below it and below ``23 + 2 A_a v / 800 L/min`` (the whole of the falling cap's flow through them), and the boom
+    it rises above the cylinders' 25 MPa rating; with the shock reliefs of transverse-72's lift (23.5 MPa, 800 L/min
+    at 25 MPa) it stays
+    below it and below ``23.5 + 1.5 A_a v / 800 L/min`` (the whole of the falling cap's flow through them), and the boom
     gives way further; the reliefs' loss is in the energy balance.  (250 mm/s: the whole section's cycle saw the
     lift fall at up to 190 mm/s under the rock's pulse.)"""
     rating = BASE.actuators.drives.cylinder_pressure
     bare = variant(lift=TABLE_RELIEFS)
-    assert bare.actuators.hydraulics.port_relief("lift") == (25.0, 1.0, 250.0)
+    assert bare.actuators.hydraulics.port_relief("lift") is None
     _, xs0, _ = shock(bare)
     assert xs0[:, hk.P0 + 2].max() / MPA > rating
-    m = BASE                                                                    # the preset's port reliefs
+    m = BASE                                                                    # the preset's shock reliefs
     crack, override, flow = m.actuators.hydraulics.port_relief("lift")
     t, xs, e = shock(m)
     Aa = m.actuators.hydraulics.lift.areas[0] * 1e-6

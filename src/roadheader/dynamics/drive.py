@@ -153,7 +153,7 @@ def _results(plant: Plant, elapsed: float) -> Drive:
     sources = energy["pump"] + energy["motor"]
     sinks = energy["kinetic"] + energy["potential"] + sum(energy[name] for name in hk.ENERGY[2:])
     energy["residual"] = sources - sinks
-    relief = np.repeat(model.par[hk.PARAMS.slice("p_port")] / MPA, 2)      # each chamber's port relief
+    relief = np.repeat([model.hydraulics.lowest_relief(name) for name in HYDRAULIC], 2)     # per chamber, MPa
     p = xs[:, hk.P0:hk.P0 + 6] / MPA
     dt = np.diff(t, prepend=t[0])
     summary = {"duration_s": float(t[-1] - t[0]), "steps": int(t.size - 1), "dt_s": float(dt[1:].max()),

@@ -178,8 +178,8 @@ class ForwardModel:
         put("cb_ratio", [d.pilot_ratio for d in drives])
         put("cb_band", [d.counterbalance_band * MPA for d in drives])
         put("k_cb", [d.counterbalance_flow * LPM / np.sqrt(d.valve_dp * MPA) for d in drives])
-        ports = np.array([hyd.port_relief(name) for name in HYDRAULIC])          # MPa, MPa, L/min
-        put("p_port", ports[:, 0] * MPA)
+        ports = np.array([hyd.port_relief(name) or (0.0, 1.0, 0.0) for name in HYDRAULIC])   # MPa, MPa, L/min
+        put("p_port", ports[:, 0] * MPA)                                           # 0: none
         put("k_port", ports[:, 2] * LPM / (ports[:, 1] * MPA))
         for name, value in (("p_supply", hyd.supply_pressure * MPA), ("p_tank", hyd.tank_pressure * MPA),
                             ("beta", hyd.bulk_modulus * MPA), ("p_relief", hyd.relief_pressure * MPA),
@@ -288,12 +288,12 @@ class ForwardModel:
         G = self.forces(x)[1][0]
         pa, pb = equilibrium_pressures(G[:3], self.par[hk.PARAMS.slice("area_a")], self.par[hk.PARAMS.slice("area_b")],
                                        p_s, p_t)
-        ports = self.par[hk.PARAMS.slice("p_port")]
-        if (pa > ports).any() or (pb > ports).any():
-            k = int(np.argmax(np.maximum(pa, pb) - ports))
+        relief = np.array([self.hydraulics.lowest_relief(name) for name in HYDRAULIC]) * MPA
+        if (pa > relief).any() or (pb > relief).any():
+            k = int(np.argmax(np.maximum(pa, pb) - relief))
             raise OutOfBoundsError(f"at this start the {HYDRAULIC[k]} cylinders cannot hold gravity "
                                    f"({G[k] / 1e3:.4g} kN) below their relief setting "
-                                   f"({ports[k] / MPA:g} MPa)", key=STROKES[HYDRAULIC[k]])
+                                   f"({relief[k] / MPA:g} MPa)", key=STROKES[HYDRAULIC[k]])
         x[hk.P0:hk.P0 + 6:2], x[hk.P0 + 1:hk.P0 + 6:2] = pa, pb
         return x
 

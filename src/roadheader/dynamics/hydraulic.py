@@ -28,9 +28,10 @@ Hydraulics per actuator (zero-lapped 4/3 valve, opening u > 0 connects the suppl
 
 The supply line ``dp_s/dt = beta / V_s (Q_pump - sum of the valves' supply flows - Q_relief_s)``, the pump's
 flow falling from its largest to none over the compensator band below its setting (the supply pressure, or for a
-load-sensing pump the highest working port's pressure plus the margin).  Reliefs pass ``K_r smooth_plus(p -
-p_relief)`` to tank: the supply's at the power unit's setting, each chamber's (``Q_relief_a``, ``Q_relief_b``: the
-port reliefs, between the valve and the cylinder) at its actuator's own ``p_port``, ``k_port``.  Near absolute zero the oil's effective bulk modulus falls to a
+load-sensing pump the highest working port's pressure plus the margin).  Reliefs (supply and every chamber) pass
+``K_r smooth_plus(p - p_relief)`` to tank; a chamber of an actuator with shock reliefs of its own (at the cylinder,
+``p_port`` > 0) passes ``k_port ramp(p - p_port)`` more, the ramp exactly 0 below ``p_port - w`` (:func:`_ramp`), so
+that the valve changes nothing until it cracks.  Near absolute zero the oil's effective bulk modulus falls to a
 hundredth of itself (``beta (x + b/100) / (x + b)``, x the absolute pressure, b = CAVITATION_BAND), so a chamber
 slows to a crawl as it nears vacuum (the step's clamp holds it there) and recovers as oil flows back; the
 integrator counts, per step, the chambers within the band (cavitating).
@@ -118,6 +119,9 @@ CAVITATION_BAND = 1e4
 #: The counterbalance poppet's opening is clipped to [0, 1] smoothly over this part of its travel (:func:`_line`),
 #: so that the Newton iteration sees no kink where it seats or opens fully.
 CB_SMOOTH = 0.01
+#: Pa either side of a cylinder's shock relief's setting over which its opening is rounded (:func:`_ramp`): a
+#: corner the Newton iteration sees smooth, 1.3 % of transverse-72's lift's 1.5 MPa override.  Chosen, not measured.
+PORT_CORNER = 2e4
 #: The mass matrix is re-read from the kernel when a stroke has moved more than this (m, or rad for theta3) since
 #: it was last: M changes over the machine's size (metres), so holding it over 0.1 um changes it by ~1e-7 of
 #: itself, far below the step's own error, and spares its re-reading within a step's Newton iterations.
@@ -166,6 +170,17 @@ def _line(kv, w, setting, p_c, p_pilot, dp, p_t, ratio, band, k_cb, dp_l):
     if kw * kc == 0.0:
         return 0.0, 1.0, 0.0
     return kw * kc / math.sqrt(s2), 1.0, kw * kw / s2
+
+
+@inline
+def _ramp(x, w):
+    """``max(x, 0)`` rounded over ``|x| < w`` by the parabola ``(x + w)^2 / (4 w)`` (value and slope continuous): exactly
+    0 below ``-w``, exactly ``x`` above ``w``."""
+    if x <= -w:
+        return 0.0
+    if x >= w:
+        return x
+    return (x + w) * (x + w) / (4.0 * w)
 
 
 @inline
@@ -316,9 +331,12 @@ def rhs(x, cmd, wrench, geo, par, mass, com, inertia, gravity, ws, dx, aux):
             p_load = max(p_load, p_port)
         supply_draw += q_in
         q_leak = par[LEAK + k] * (pa - pb)
-        k_port, p_port = par[K_PORT + k], par[P_PORT + k]
-        q_ra = k_port * _plus(pa - p_port, eps)
-        q_rb = k_port * _plus(pb - p_port, eps)
+        q_ra = k_r * _plus(pa - p_r, eps)
+        q_rb = k_r * _plus(pb - p_r, eps)
+        if par[P_PORT + k] > 0.0:                       # the cylinder's shock reliefs
+            k_port, p_port = par[K_PORT + k], par[P_PORT + k]
+            q_ra += k_port * _ramp(pa - p_port, PORT_CORNER)
+            q_rb += k_port * _ramp(pb - p_port, PORT_CORNER)
         returned += q_out + q_ra + q_rb
         net_a = Qa - Aa * vk - q_leak - q_ra
         net_b = Qb + Ab * vk + q_leak - q_rb

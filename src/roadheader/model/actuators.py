@@ -242,15 +242,16 @@ class CylinderDrive:
       setting of the relief at a rate determined by the pilot ratio"; set at least 1.3 times the largest load-induced
       pressure; standard ratios 3:1, 4.5:1, 10:1) with the spring chamber vented to tank (Sun's vented models;
       Hopsan's HydraulicOverCenterValve has the same opening law, ``p_1 - p_ref + a_ratio p_control``);
-    - ``relief_pressure``, ``relief_override`` MPa and ``relief_flow`` L/min: the port (shock) reliefs of this
-      actuator's two chambers, between the valve and the cylinders (so they act with the valve closed or
-      metering: a cushion or shock valve, "located between the control valve and the actuator", which the main
-      relief cannot be when the valve is in neutral): each cracks at ``relief_pressure`` and passes
-      ``relief_flow`` at ``relief_override`` above it, in proportion (:class:`Hydraulics`' law); None (the
-      default): the ``[hydraulics]`` table's ``relief_*`` (:meth:`Hydraulics.port_relief`).  A setting whose
-      full flow, ``relief_pressure + relief_override``, is the cylinders' rating holds the chambers within it
-      while the flow is within ``relief_flow`` (transverse-72's lift: 23 MPa, 800 L/min at 2 MPa over it,
-      docs/guides/control.md); a shock that asks more flow makes the cylinder give way, as a real one does.
+    - ``relief_pressure`` MPa (None: none, the default), ``relief_override`` MPa and ``relief_flow`` L/min (default
+      the ``[hydraulics]`` table's): shock reliefs mounted at this actuator's cylinders, one on each chamber, beside
+      the table's (a cushion or shock valve "located between the control valve and the actuator", which protects
+      it with the valve in neutral; HydraForce's load-lowering blocks carry one "gasket mounted directly on the
+      actuator", opening "under overload or shock conditions"): each cracks at ``relief_pressure`` and passes
+      ``relief_flow`` at ``relief_override`` above it, in proportion (:meth:`Hydraulics.port_relief`; the
+      corner rounded over 0.02 MPa, nothing at all below it).  A setting whose full flow, ``relief_pressure +
+      relief_override``, is the cylinders' rating holds the chambers within it while the flow is within
+      ``relief_flow`` (transverse-72's lift: 23.5 MPa, 800 L/min at 25 MPa, docs/guides/control.md); a shock that
+      asks more makes the cylinder give way further, as a real one does.
 
     ``A_a = count pi bore^2 / 4`` and ``A_b = count pi (bore^2 - rod^2) / 4`` (mm^2) are :attr:`areas`.
     """
@@ -321,8 +322,8 @@ class Hydraulics:
       the pump's largest, which the valves share) down to none over the last ``compensator_band`` MPa;
     - ``tank_pressure`` MPa: the return line's;
     - ``bulk_modulus`` MPa: effective, the oil's with the hoses' and the entrained air's compliance;
-    - ``relief_pressure`` MPa: the relief valves' setting, on the supply and on every chamber (port reliefs,
-      unless an actuator's :class:`CylinderDrive` sets its own);
+    - ``relief_pressure`` MPa: the relief valves' setting, on the supply and on every chamber (port reliefs;
+      an actuator's :class:`CylinderDrive` may add shock reliefs of its own at the cylinders);
       each passes ``relief_flow`` L/min (default ``pump_flow``) at ``relief_override`` MPa above its setting,
       in proportion, so a chamber stays below ``relief_pressure + relief_override`` while its flow is within
       ``relief_flow``;
@@ -374,12 +375,16 @@ class Hydraulics:
         if self.tank_pressure >= self.supply_pressure:
             raise InputError(f"tank_pressure = {self.tank_pressure:g} MPa must be below supply_pressure = "
                              f"{self.supply_pressure:g} MPa", key="tank_pressure")
-        for name in HYDRAULIC:                              # an actuator's own setting (the table's is the supply's too)
-            p = self.drive(name).relief_pressure
-            if p is not None and p < self.supply_pressure:
-                raise InputError(f"hydraulics.{name}.relief_pressure = {p:g} MPa is below supply_pressure = "
-                                 f"{self.supply_pressure:g} MPa: its port reliefs would pass the pump's flow to tank "
-                                 "whenever its valve opens; give at least the supply's", key=f"{name}.relief_pressure")
+        for name in HYDRAULIC:
+            d = self.drive(name)
+            if d.relief_pressure is None and (d.relief_override is not None or d.relief_flow is not None):
+                raise InputError(f"hydraulics.{name}: relief_override or relief_flow without relief_pressure; give the "
+                                 "shock reliefs' setting (MPa)", key=f"{name}.relief_pressure")
+            if d.relief_pressure is not None and d.relief_pressure < self.supply_pressure:
+                raise InputError(f"hydraulics.{name}.relief_pressure = {d.relief_pressure:g} MPa is below "
+                                 f"supply_pressure = {self.supply_pressure:g} MPa: its shock reliefs would pass the "
+                                 "pump's flow to tank whenever its valve opens; give at least the supply's",
+                                 key=f"{name}.relief_pressure")
         if self.bulk_modulus < 10.0:
             raise InputError(f"bulk_modulus = {self.bulk_modulus:g} MPa is no liquid's (mineral oil's is about "
                              "1400-1800 MPa, an effective one with hoses and air 500-1500); give at least 10 MPa",
@@ -389,12 +394,19 @@ class Hydraulics:
         """The :class:`CylinderDrive` of ``name`` (one of :data:`HYDRAULIC`)."""
         return getattr(self, checks.choice(name, "actuator", HYDRAULIC))
 
-    def port_relief(self, name: str) -> tuple[float, float, float]:
-        """The port reliefs of actuator ``name``'s chambers: cracking pressure MPa, override MPa and the flow L/min
-        at it (:class:`CylinderDrive`'s own ``relief_*``, each defaulting to this table's)."""
+    def port_relief(self, name: str) -> tuple[float, float, float] | None:
+        """The shock reliefs at actuator ``name``'s cylinders: cracking pressure MPa, override MPa and the flow L/min
+        at it (:class:`CylinderDrive`'s ``relief_*``, the override and flow defaulting to this table's), or None."""
         d = self.drive(name)
+        if d.relief_pressure is None:
+            return None
         return tuple(float(getattr(self, k) if getattr(d, k) is None else getattr(d, k))
                      for k in ("relief_pressure", "relief_override", "relief_flow"))
+
+    def lowest_relief(self, name: str) -> float:
+        """The lowest relief setting on actuator ``name``'s chambers, MPa: its shock reliefs' or the table's."""
+        port = self.port_relief(name)
+        return self.relief_pressure if port is None else min(self.relief_pressure, port[0])
 
 
 @value_class

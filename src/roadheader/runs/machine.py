@@ -92,8 +92,7 @@ def _hydraulics_lines(h: Hydraulics | None) -> list[str]:
     for name in HYDRAULIC:
         c = h.drive(name)
         a, b = c.areas
-        port, over, flow = h.port_relief(name)
-        own = any(getattr(c, k) is not None for k in ("relief_pressure", "relief_override", "relief_flow"))
+        port = h.port_relief(name)
         lines.append(f"  {name} ({STROKES[name]}): {c.count} x {fmt(c.bore)}/{fmt(c.rod)} mm (A_a {fmt(a, 5)}, A_b "
                      f"{fmt(b, 5)} mm^2); valve {fmt(c.valve_flow)} L/min at {fmt(c.valve_dp)} MPa per edge, "
                      f"{fmt(c.valve_bandwidth)} Hz; dead volumes {fmt(c.dead_volume_a)} / {fmt(c.dead_volume_b)} L; "
@@ -102,8 +101,8 @@ def _hydraulics_lines(h: Hydraulics | None) -> list[str]:
                      + (f"; counterbalance valves cap {fmt(c.counterbalance_a)} / rod {fmt(c.counterbalance_b)} MPa "
                         f"(0: none), pilot ratio {fmt(c.pilot_ratio)}, open over {fmt(c.counterbalance_band)} MPa, "
                         f"{fmt(c.counterbalance_flow)} L/min at {fmt(c.valve_dp)} MPa" if c.counterbalanced else "")
-                     + (f"; port reliefs {fmt(port)} MPa, passing {fmt(flow)} L/min at {fmt(over)} MPa above it"
-                        if own else ""))
+                     + (f"; shock reliefs at the cylinders {fmt(port[0])} MPa, passing {fmt(port[2])} L/min at "
+                        f"{fmt(port[1])} MPa above it" if port else ""))
     return lines
 
 

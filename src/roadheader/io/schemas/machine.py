@@ -47,8 +47,8 @@
     dead_volume_b = 2.0           #   friction_coulomb N, friction_viscous N s/mm; counterbalance_a, _b MPa
     counterbalance_a = 25.0       #   (over-centre valves' settings, 0: none), pilot_ratio (3), counterbalance_band
     counterbalance_b = 25.0       #   MPa (3), counterbalance_flow L/min at valve_dp (default valve_flow);
-    relief_pressure = 23.0        #   the port reliefs of its chambers: relief_pressure, relief_override MPa,
-    relief_override = 2.0         #   relief_flow L/min (default: [hydraulics]' own)
+    relief_pressure = 23.5        #   shock reliefs at its cylinders (default none): relief_pressure and
+    relief_override = 1.5         #   relief_override MPa, relief_flow L/min (default: [hydraulics]' own)
     relief_flow = 800.0
 
 ``[dynamics]`` and ``[bodies]`` make the machine's mass properties (:class:`~roadheader.model.bodies.Dynamics`:
@@ -227,11 +227,11 @@ class _CylinderDriveFile(Strict):
                                                                                 "counterbalance valve is fully open")
     counterbalance_flow: float | None = Field(None, description="L/min a counterbalance valve fully open passes at "
                                                                 "valve_dp (default valve_flow)")
-    relief_pressure: float | None = Field(None, description="MPa, the port reliefs' cracking pressure on this "
-                                                            "actuator's chambers (default [hydraulics] relief_pressure)")
-    relief_override: float | None = Field(None, description="MPa above it at which a port relief passes relief_flow "
+    relief_pressure: float | None = Field(None, description="MPa, cracking pressure of shock reliefs at this "
+                                                            "actuator's cylinders, beside the table's (default: none)")
+    relief_override: float | None = Field(None, description="MPa above it at which a shock relief passes relief_flow "
                                                             "(default [hydraulics] relief_override)")
-    relief_flow: float | None = Field(None, description="L/min a port relief passes at its override (default "
+    relief_flow: float | None = Field(None, description="L/min a shock relief passes at its override (default "
                                                         "[hydraulics] relief_flow)")
 
 
