@@ -398,9 +398,9 @@ def shock(machine, speed=0.25, duration=0.15):
 
 def test_the_lifts_port_relief_holds_a_shock_within_its_full_flow_pressure_and_the_energy_balances():
     """The cap side's oil stops the falling boom: with the [hydraulics] reliefs (25 MPa cracking, 1 MPa at 250 L/min)
-    it rises above the cylinders' 25 MPa rating; with the shock reliefs of transverse-72's lift (23.5 MPa, 800 L/min
+    it rises above the cylinders' 25 MPa rating; with the shock reliefs of transverse-72's lift (23 MPa, 1000 L/min
     at 25 MPa) it stays
-    below it and below ``23.5 + 1.5 A_a v / 800 L/min`` (the whole of the falling cap's flow through them), and the boom
+    below it and below ``23 + 2 A_a v / 1000 L/min`` (the whole of the falling cap's flow through them), and the boom
     gives way further; the reliefs' loss is in the energy balance.  (250 mm/s: the whole section's cycle saw the
     lift fall at up to 190 mm/s under the rock's pulse.)"""
     rating = BASE.actuators.drives.cylinder_pressure

@@ -120,7 +120,7 @@ CAVITATION_BAND = 1e4
 #: so that the Newton iteration sees no kink where it seats or opens fully.
 CB_SMOOTH = 0.01
 #: Pa either side of a cylinder's shock relief's setting over which its opening is rounded (:func:`_ramp`): a
-#: corner the Newton iteration sees smooth, 1.3 % of transverse-72's lift's 1.5 MPa override.  Chosen, not measured.
+#: corner the Newton iteration sees smooth, 1 % of transverse-72's lift's 2 MPa override.  Chosen, not measured.
 PORT_CORNER = 2e4
 #: The mass matrix is re-read from the kernel when a stroke has moved more than this (m, or rad for theta3) since
 #: it was last: M changes over the machine's size (metres), so holding it over 0.1 um changes it by ~1e-7 of

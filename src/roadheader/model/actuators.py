@@ -250,7 +250,7 @@ class CylinderDrive:
       ``relief_flow`` at ``relief_override`` above it, in proportion (:meth:`Hydraulics.port_relief`; the
       corner rounded over 0.02 MPa, nothing at all below it).  A setting whose full flow, ``relief_pressure +
       relief_override``, is the cylinders' rating holds the chambers within it while the flow is within
-      ``relief_flow`` (transverse-72's lift: 23.5 MPa, 800 L/min at 25 MPa, docs/guides/control.md); a shock that
+      ``relief_flow`` (transverse-72's lift: 23 MPa, 1000 L/min at 25 MPa, docs/guides/control.md); a shock that
       asks more makes the cylinder give way further, as a real one does.
 
     ``A_a = count pi bore^2 / 4`` and ``A_b = count pi (bore^2 - rod^2) / 4`` (mm^2) are :attr:`areas`.

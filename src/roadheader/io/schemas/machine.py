@@ -47,9 +47,9 @@
     dead_volume_b = 2.0           #   friction_coulomb N, friction_viscous N s/mm; counterbalance_a, _b MPa
     counterbalance_a = 25.0       #   (over-centre valves' settings, 0: none), pilot_ratio (3), counterbalance_band
     counterbalance_b = 25.0       #   MPa (3), counterbalance_flow L/min at valve_dp (default valve_flow);
-    relief_pressure = 23.5        #   shock reliefs at its cylinders (default none): relief_pressure and
-    relief_override = 1.5         #   relief_override MPa, relief_flow L/min (default: [hydraulics]' own)
-    relief_flow = 800.0
+    relief_pressure = 23.0        #   shock reliefs at its cylinders (default none): relief_pressure and
+    relief_override = 2.0         #   relief_override MPa, relief_flow L/min (default: [hydraulics]' own)
+    relief_flow = 1000.0
 
 ``[dynamics]`` and ``[bodies]`` make the machine's mass properties (:class:`~roadheader.model.bodies.Dynamics`:
 gravity and the bodies); the lift-cylinder keys of ``[dynamics]`` and the ``[drives]`` table make its
