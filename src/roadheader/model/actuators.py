@@ -241,7 +241,17 @@ class CylinderDrive:
       ``valve_flow``): Sun Hydraulics' counterbalance cartridges ("pilot assist at port 3 lowers the effective
       setting of the relief at a rate determined by the pilot ratio"; set at least 1.3 times the largest load-induced
       pressure; standard ratios 3:1, 4.5:1, 10:1) with the spring chamber vented to tank (Sun's vented models;
-      Hopsan's HydraulicOverCenterValve has the same opening law, ``p_1 - p_ref + a_ratio p_control``).
+      Hopsan's HydraulicOverCenterValve has the same opening law, ``p_1 - p_ref + a_ratio p_control``);
+    - ``relief_pressure`` MPa (None: none, the default), ``relief_override`` MPa and ``relief_flow`` L/min (default
+      the ``[hydraulics]`` table's): shock reliefs mounted at this actuator's cylinders, one on each chamber, beside
+      the table's (a cushion or shock valve "located between the control valve and the actuator", which protects
+      it with the valve in neutral; HydraForce's load-lowering blocks carry one "gasket mounted directly on the
+      actuator", opening "under overload or shock conditions"): each cracks at ``relief_pressure`` and passes
+      ``relief_flow`` at ``relief_override`` above it, in proportion (:meth:`Hydraulics.port_relief`; the
+      corner rounded over 0.02 MPa, nothing at all below it).  A setting whose full flow, ``relief_pressure +
+      relief_override``, is the cylinders' rating holds the chambers within it while the flow is within
+      ``relief_flow`` (transverse-72's lift: 23 MPa, 1000 L/min at 25 MPa, docs/guides/control.md); a shock that
+      asks more makes the cylinder give way further, as a real one does.
 
     ``A_a = count pi bore^2 / 4`` and ``A_b = count pi (bore^2 - rod^2) / 4`` (mm^2) are :attr:`areas`.
     """
@@ -262,6 +272,9 @@ class CylinderDrive:
     pilot_ratio: float = DEFAULT_PILOT_RATIO
     counterbalance_band: float = DEFAULT_COUNTERBALANCE_BAND
     counterbalance_flow: float | None = None
+    relief_pressure: float | None = None
+    relief_override: float | None = None
+    relief_flow: float | None = None
 
     def __post_init__(self):
         object.__setattr__(self, "count", checks.integer(self.count, "count", lo=1, hi=MAX_LIFT_CYLINDERS))
@@ -281,6 +294,10 @@ class CylinderDrive:
         object.__setattr__(self, "counterbalance_flow", self.valve_flow if self.counterbalance_flow is None
                            else self.counterbalance_flow)
         _checked(self, "counterbalance_flow", "L/min", MAX_FLOW)
+        for key, unit, hi in (("relief_pressure", "MPa", MAX_PRESSURE), ("relief_override", "MPa", MAX_PRESSURE),
+                              ("relief_flow", "L/min", MAX_FLOW)):
+            if getattr(self, key) is not None:
+                _checked(self, key, unit, hi)
 
     @property
     def counterbalanced(self) -> bool:
@@ -305,7 +322,8 @@ class Hydraulics:
       the pump's largest, which the valves share) down to none over the last ``compensator_band`` MPa;
     - ``tank_pressure`` MPa: the return line's;
     - ``bulk_modulus`` MPa: effective, the oil's with the hoses' and the entrained air's compliance;
-    - ``relief_pressure`` MPa: the relief valves' setting, on the supply and on every chamber (port reliefs);
+    - ``relief_pressure`` MPa: the relief valves' setting, on the supply and on every chamber (port reliefs;
+      an actuator's :class:`CylinderDrive` may add shock reliefs of its own at the cylinders);
       each passes ``relief_flow`` L/min (default ``pump_flow``) at ``relief_override`` MPa above its setting,
       in proportion, so a chamber stays below ``relief_pressure + relief_override`` while its flow is within
       ``relief_flow``;
@@ -357,6 +375,16 @@ class Hydraulics:
         if self.tank_pressure >= self.supply_pressure:
             raise InputError(f"tank_pressure = {self.tank_pressure:g} MPa must be below supply_pressure = "
                              f"{self.supply_pressure:g} MPa", key="tank_pressure")
+        for name in HYDRAULIC:
+            d = self.drive(name)
+            if d.relief_pressure is None and (d.relief_override is not None or d.relief_flow is not None):
+                raise InputError(f"hydraulics.{name}: relief_override or relief_flow without relief_pressure; give the "
+                                 "shock reliefs' setting (MPa)", key=f"{name}.relief_pressure")
+            if d.relief_pressure is not None and d.relief_pressure < self.supply_pressure:
+                raise InputError(f"hydraulics.{name}.relief_pressure = {d.relief_pressure:g} MPa is below "
+                                 f"supply_pressure = {self.supply_pressure:g} MPa: its shock reliefs would pass the "
+                                 "pump's flow to tank whenever its valve opens; give at least the supply's",
+                                 key=f"{name}.relief_pressure")
         if self.bulk_modulus < 10.0:
             raise InputError(f"bulk_modulus = {self.bulk_modulus:g} MPa is no liquid's (mineral oil's is about "
                              "1400-1800 MPa, an effective one with hoses and air 500-1500); give at least 10 MPa",
@@ -365,6 +393,20 @@ class Hydraulics:
     def drive(self, name: str) -> CylinderDrive:
         """The :class:`CylinderDrive` of ``name`` (one of :data:`HYDRAULIC`)."""
         return getattr(self, checks.choice(name, "actuator", HYDRAULIC))
+
+    def port_relief(self, name: str) -> tuple[float, float, float] | None:
+        """The shock reliefs at actuator ``name``'s cylinders: cracking pressure MPa, override MPa and the flow L/min
+        at it (:class:`CylinderDrive`'s ``relief_*``, the override and flow defaulting to this table's), or None."""
+        d = self.drive(name)
+        if d.relief_pressure is None:
+            return None
+        return tuple(float(getattr(self, k) if getattr(d, k) is None else getattr(d, k))
+                     for k in ("relief_pressure", "relief_override", "relief_flow"))
+
+    def lowest_relief(self, name: str) -> float:
+        """The lowest relief setting on actuator ``name``'s chambers, MPa: its shock reliefs' or the table's."""
+        port = self.port_relief(name)
+        return self.relief_pressure if port is None else min(self.relief_pressure, port[0])
 
 
 @value_class
