@@ -30,6 +30,9 @@ from test_cli import assert_clean_error, run
 BASE = rh.load_machine("transverse-72")
 START = {"H": 0.0, "l_Y": 1900.0, "l_S": 1800.0}
 PERFECT = SensorModel(noise=0.0, quantum=0.0, delay=0.0)
+#: A 2.0 x 1.3 m rectangle: about the smallest section transverse-72's head fits with room for its passes.
+SMALL = ('name = "small"\n[profile]\nshape = "rectangle"\nwidth = 2000.0\nheight = 1300.0\n'
+         '[placement]\ncentre = 0.0\nheading = 0.0\n')
 
 
 def settling(y: np.ndarray, period: float, band: float = 0.05) -> float:
@@ -215,10 +218,12 @@ def test_cut_command_writes_the_drive_table_and_the_summary(capsys, tmp_path):
     summary = pd.read_csv(tmp_path / "out" / "cut_summary.csv").iloc[0]
     for key in ("cycle_time", "plan_time", "volume", "specific_energy", "icr_achieved", "icr_predicted",
                 "power_installed", "power_mean_cutting", "power_peak", "time_over_power", "p_Y_peak",
-                "tracking_error_max", "overcut_max", "undercut_area", "coverage"):
+                "tracking_error_max", "overcut_max", "undercut_area", "coverage", "plan_coverage", "coverage_of_plan",
+                "plan_missed", "plan_overcut", "plan_coverage_outline"):
         assert np.isfinite(summary[key]), key
     assert summary["overcut_max"] <= 25.0                            # the issue's bound, default sensors
     assert f"coverage {summary['coverage']:.3f} of the section, {summary['coverage_of_plan']:.3f} of what" in out
+    assert f"{summary['plan_missed']:.2%} of that left standing" in out
     table = pd.read_csv(tmp_path / "out" / "drive.csv")
     assert {"s", "s_governor", "s_guard", "ref_H", "e_l_Y", "tracking_error"} <= set(table.columns)
 
@@ -280,50 +285,65 @@ def test_no_over_cut_on_the_rock_where_the_slew_runs_into_the_wall(sensors, rate
     print(face, true.min(), cycle.summary["tracking_error_max"])
 
 
-SMALL = ('name = "small"\n[profile]\nshape = "rectangle"\nwidth = 2000.0\nheight = 1300.0\n'
-         '[placement]\ncentre = 0.0\nheading = 0.0\n')
+def test_the_plans_figures_compare_the_cycles_cut_with_its_path_followed_exactly_cell_by_cell():
+    """plan_figures against two independent cuts of a short cycle (a sump and a traverse, governed): the plant's
+    cut is what the cutting kernel makes of the drive table's strokes (H, l_Y, l_S, theta3, every state) on the
+    plant's grid, to the cell; and what the path cuts followed exactly is what the kernel makes of the
+    controller's setpoints (the table's ref_H, ref_l_Y, ref_l_S held over each period, every state) with the head
+    at the cycle's theta3, to 0.1 % of the cells.  coverage_of_plan and plan_missed from those two cuts agree."""
+    from roadheader.control.cycle import _cells, plan_figures
+    from roadheader.cutting.loads import LoadsRun
+    from roadheader.dynamics.plant import head_reach
 
+    start = np.array([-300.0, 1900.0, 1700.0])
+    section = rh.load_section("rect-4.5x3.5")
+    floor = section_floor(BASE, section)
+    rock = dataclasses.replace(rh.load_rock("sandstone-60"), face_x=head_front(BASE, *start[:2], start[2] + APPROACH))
+    path = Path.traverse(start, 60.0, -200.0, 37.5, 20.0)
+    cycle = run_cycle(BASE, rock, path, section, Pose.of_section(floor, 0.0, 0.0), ControlOptions())
+    tab, plant = cycle.table, cycle.drive.surface
 
-def test_a_cycle_that_cuts_what_its_path_cuts_covers_all_of_its_plan(monkeypatch, tmp_path):
-    """coverage_of_plan compares like with like: a machine that cuts exactly what the cycle's path cuts (run_cycle
-    replaced by the path's own kinematic cut) covers all of its plan; on main the plan's figure was its face-view
-    outline (the bands of a uniform web swept along the path, 0.333 of this section), which a planar face does not
-    show (0.285): the head's depth follows the boom's arc at the plan's fixed sleeve, not the web."""
-    from types import SimpleNamespace
+    def recut(strokes):
+        run = LoadsRun(BASE, {"t": tab["t"].to_numpy(), "theta3": tab["theta3"].to_numpy(),
+                              **{k: tab[c].to_numpy() for k, c in zip(("H", "l_Y", "l_S"), strokes)}}, rock,
+                       extent=head_reach(BASE, cycle.drive.model.limits))
+        for _ in run:
+            pass
+        assert (run.surface.z0, run.surface.y0, run.surface.x.shape) == (plant.z0, plant.y0, plant.x.shape)
+        return np.asarray(run.surface.x) > rock.face_x + 1.0
 
-    from roadheader.control import cycle
-
-    made, kernel_cut = [], cycle.path_surface
-
-    def once(*args, **kwargs):                # the kernel is deterministic: cut the path once, not twice
-        made.append(made[0] if made else kernel_cut(*args, **kwargs))
-        return made[-1]
-
-    def exact(machine, rock, path, section, pose, control, link, dt):
-        surface = cycle.path_surface(machine, path, rock, 2.5)
-        return cycle.Cut(SimpleNamespace(surface=surface, table=pd.DataFrame({"omega3": [2.5]})), {}, None, path, rock)
-
-    monkeypatch.setattr(cycle, "path_surface", once)
-    monkeypatch.setattr(cycle, "run_cycle", exact)
-    (tmp_path / "small.section.toml").write_text(SMALL)
-    s = cycle.cut_cycle(BASE, rh.load_rock("sandstone-60"), rh.load_section(str(tmp_path / "small.section.toml")),
-                        web=60.0).summary
-    assert len(made) == 2 and s["coverage_of_plan"] == 1.0 and s["plan_coverage"] == s["coverage"]
-    assert s["plan_coverage_outline"] > s["plan_coverage"] + 0.03
+    placed = section.placed(floor)
+    inside = _cells(plant, placed)[1]
+    cut = np.asarray(plant.x) > rock.face_x + 1.0
+    assert np.array_equal(recut(("H", "l_Y", "l_S")), cut)               # the plant cuts what its strokes cut
+    exact = recut(("ref_H", "ref_l_Y", "ref_l_S")) & inside
+    planned = np.count_nonzero(exact)
+    assert planned > 10_000
+    s = plan_figures(BASE, cycle, placed)
+    # 72963 cells against 72944; coverage_of_plan 1.0528 against 1.0530, plan_missed 0.01786 against 0.01805 (the
+    # start's sump and the governed traverse's transients: a short cycle, not the 99 % of a whole section)
+    assert s["plan_coverage"] * np.count_nonzero(inside) == pytest.approx(planned, rel=1e-3)
+    assert s["coverage_of_plan"] == pytest.approx(np.count_nonzero(cut & inside) / planned, rel=1e-3)
+    assert s["plan_missed"] == pytest.approx(np.count_nonzero(exact & ~cut) / planned, abs=1e-3)
 
 
 def test_what_a_path_cuts_followed_exactly_does_not_hang_on_its_sampling():
-    """path_surface (what the plan covers, on the rock): the traverse's face cut at PATH_STEP against half of it
-    (the kernel sweeps the picks' footprints between the samples): the same cells cut, to 0.3 % (61638 against
-    61740 cells; at 0.02 s 61436, at 0.00125 s 61736: the picks' footprints fall a little differently)."""
-    from roadheader.control.cycle import PATH_STEP, path_surface
+    """path_surface (what the plan covers, on the rock) on the plant's sampling: the traverse's face cut at the
+    plant's step (DEFAULT_DT, the head at 40 rpm = 4.2 rad/s) against an eighth of it (the kernel sweeps the picks'
+    footprints between the states): the same cells cut, to 0.15 % (at 5 ms 0.3 % short)."""
+    from roadheader.control.cycle import path_surface
+    from roadheader.dynamics.plant import DEFAULT_DT
 
     start = np.array([-300.0, 1900.0, 1700.0])
     rock = dataclasses.replace(rh.load_rock("sandstone-60"), face_x=head_front(BASE, *start[:2], start[2] + APPROACH))
     path = Path.traverse(start, 60.0, -200.0, 37.5, 20.0)
-    cut = [np.count_nonzero(s.x > s.face_x + 1.0) for s in (path_surface(BASE, path, rock, 2.1, step)
-                                                             for step in (PATH_STEP, PATH_STEP / 2))]
-    assert cut[0] > 10_000 and cut[0] == pytest.approx(cut[1], rel=3e-3)
+    cut = []
+    for step in (DEFAULT_DT, DEFAULT_DT / 8):
+        t = np.arange(0.0, path.end + 0.5 * step, step)
+        s = path_surface(BASE, path, rock, t, t, 4.2 * t)
+        cut.append(np.count_nonzero(s.x > s.face_x + 1.0))
+    print(cut)
+    assert cut[0] > 10_000 and cut[0] == pytest.approx(cut[1], rel=1.5e-3)
 
 
 @pytest.mark.slow
@@ -344,10 +364,15 @@ def test_a_whole_small_section_has_no_over_cut_and_the_plans_coverage(rock, sens
     s = cut.summary
     assert not cut.warnings and np.isnan(s["stalled_at"])
     print(rock, {k: round(float(s[k]), 4) for k in ("cycle_time", "plan_time", "overcut_max", "coverage",
-                                                     "plan_coverage", "coverage_of_plan", "tracking_error_max",
+                                                     "plan_coverage", "coverage_of_plan", "plan_missed", "plan_overcut",
+                                                     "tracking_error_max",
                                                      "clearance_min")})
     assert s["overcut_max"] <= worst
-    assert s["coverage_of_plan"] >= 0.99
+    # the issue's 99 %, one-sided: the path's cut cells the cycle leaves standing (on its own timing, so that only
+    # the tracking differs); the ratio bounded above too (the cycle cuts no more than a little beyond its path)
+    assert s["plan_missed"] <= 0.01 and 0.99 <= s["coverage_of_plan"] <= 1.02
+    # the plan's face-view outline overstates what its path cuts into a planar face (the boom's arc, not the web)
+    assert s["plan_coverage_outline"] > s["plan_coverage"] + 0.03
 
 
 def test_the_braking_speed_stops_within_the_distance():

@@ -17,7 +17,8 @@ e_l_S`` = reference - stroke mm, ``tracking_error`` mm: O3 from O3 of the refere
 Coverage, and what the plan covers: ``coverage`` is the fraction of the section's cells (the plant's rock grid,
 cell centres inside the design line) cut more than :data:`CUT_DEPTH` mm deep (:func:`face_figures`);
 ``plan_coverage`` the same figure of the rock that the cycle's path cuts into the same placed face followed exactly
-(:func:`plan_figures`), and ``coverage_of_plan`` their ratio.  The face is planar and the plan holds the sleeve, so
+on the cycle's own timing (its path time and head angle: :func:`plan_figures`), ``coverage_of_plan`` their
+ratio and ``plan_missed`` the share of the path's cut cells that the cycle leaves standing.  The face is planar and the plan holds the sleeve, so
 the head's depth into it follows the boom's arc (deeper at the section's middle, shallower at the floor): the bands
 that depth cuts, not the plan's ``web`` everywhere, are what the plan can cover.
 """
@@ -35,7 +36,7 @@ from ..cutting.loads import LoadsRun
 from ..cutting.rock import Rock
 from ..cutting.surface import DEFAULT_RESOLUTION
 from ..dynamics.drive import Drive, _results
-from ..dynamics.plant import DEFAULT_DT, Plant
+from ..dynamics.plant import DEFAULT_DT, Plant, head_reach
 from ..errors import InputError, PlanError, RoadheaderError
 from ..guidance.pose import Pose
 from ..kinematics.forward import forward
@@ -64,10 +65,6 @@ END_MARGIN = 5.0
 #: A cell of the face counts as cut when it is this much deeper than the face, mm (above the kernel's float32
 #: resolution of the surface, below any pick's depth of cut).
 CUT_DEPTH = 1.0
-#: The kinematic path's samples for what the plan cuts (:func:`path_surface`), s of path time: the plan's slew at
-#: 37.5 mm/s moves 0.19 mm a sample, the head at 2.1 rad/s turns 0.01 rad (6 mm at the tip); the kernel sweeps the
-#: picks' footprints between the samples.
-PATH_STEP = 0.005
 #: The cycle gives up (with a warning) after this many times the path's own duration plus a minute: a feed the
 #: guard or the governor holds stopped for good would otherwise hold the machine for ever.
 TIMEOUT_FACTOR = 10.0
@@ -280,57 +277,78 @@ def cut_cycle(machine: Machine, rock: Rock, section: Section, *, web: float | No
     out.plan = plan
     if out.drive is not None:
         out.summary.update(face_figures(out.drive.surface, plan.section))
-        out.summary.update(plan_figures(machine, at, float(out.drive.table["omega3"].mean()), out.summary["coverage"],
-                                        out.drive.surface.h))
+        out.summary.update(plan_figures(machine, out, plan.section))
+        # the plan's own face-view figure (what `roadheader plan` reports): the bands of its web swept along the
+        # path, as if the head were web deep everywhere; on a planar face at a fixed sleeve it is not (the boom's
+        # arc takes it from about -25 to 550 mm deep over rect-4.5x3.5 at a 300 mm web, docs/guides/control.md)
+        out.summary["plan_coverage_outline"] = (plan_areas(machine, plan).cut.intersection(plan.section).area /
+                                                plan.section.area)
     return out
 
 
-def path_surface(machine: Machine, path: Path, rock: Rock, omega3: float, step: float = PATH_STEP,
-                 resolution: float = DEFAULT_RESOLUTION):
+def path_surface(machine: Machine, path: Path, rock: Rock, t: np.ndarray, tau: np.ndarray, theta3: np.ndarray, *,
+                 resolution: float = DEFAULT_RESOLUTION, extent=None):
     """The rock surface (:class:`~roadheader.cutting.surface.RockSurface`, cells of ``resolution`` mm on the
-    plant's lattice) that ``path`` cuts into ``rock`` (placed) followed exactly: its setpoints every ``step`` s of
-    path time (:data:`PATH_STEP`; linear between the path's samples), the head turning at ``omega3`` rad/s, cut by
-    the cutting kernel (:class:`~roadheader.cutting.loads.LoadsRun`) as the plant cuts the cycle's."""
-    tau = np.arange(0.0, path.end + 0.5 * step, step)
-    states = {"t": tau, **{k: np.interp(tau, path.tau, path.ref[:, i]) for i, k in enumerate(AXES)},
-              "theta3": omega3 * tau}
-    run = LoadsRun(machine, states, rock, resolution=resolution)
+    plant's lattice, over ``extent`` as :class:`~roadheader.cutting.loads.LoadsRun` takes it) that ``path`` cuts
+    into ``rock`` (placed) followed exactly on a cycle's timing: at each machine time of ``t`` ``(n,)`` s
+    (increasing) the strokes the path sets at ``tau`` ``(n,)`` s of path time (linear between its samples), the head
+    at ``theta3`` ``(n,)`` rad, cut by the cutting kernel as the plant cuts the cycle's.  Given the plant's own
+    states' times the two cuts are sampled alike (the kernel sweeps the picks' footprints between the states; at 5
+    ms a traverse's cut cells fall 0.3 % short of a fine sampling's, at the plant's 2 ms step 0.1 %)."""
+    states = {"t": t, **{k: np.interp(tau, path.tau, path.ref[:, i]) for i, k in enumerate(AXES)}, "theta3": theta3}
+    run = LoadsRun(machine, states, rock, resolution=resolution, extent=extent)
     for _ in run:
         pass
     return run.surface
 
 
-def plan_figures(machine: Machine, at: Placement, omega3: float, coverage: float,
-                 resolution: float = DEFAULT_RESOLUTION) -> dict[str, float]:
-    """What the kinematic plan covers, against the cycle's ``coverage`` (:func:`face_figures`): ``plan_coverage``
-    the fraction of the section the cycle's path (the sump, then the plan) cuts into the same placed rock followed
-    exactly (:func:`path_surface`, the head at ``omega3`` rad/s, the cycle's mean, cells of the cycle's
-    ``resolution`` mm), measured as the cycle's
-    (:func:`face_figures`: the same kernel, grid, depth and cells); ``coverage_of_plan`` = coverage /
-    plan_coverage; ``plan_coverage_outline`` the plan's own face-view figure
-    (:func:`~roadheader.planning.plan.plan_areas`: the bands of its ``web`` swept along the path, as if the head
-    were ``web`` deep everywhere -- on a planar face it is not: the boom's arc at a fixed sleeve takes it from
-    about -25 to 550 mm deep over rect-4.5x3.5 at a 300 mm web, docs/guides/control.md)."""
-    plan = at.plan
-    surface = path_surface(machine, at.path, at.rock, omega3, resolution=resolution)
-    kinematic = face_figures(surface, plan.section)["coverage"]
-    outline = plan_areas(machine, plan).cut.intersection(plan.section).area / plan.section.area
-    return {"plan_coverage": kinematic, "plan_coverage_outline": outline,
-            "coverage_of_plan": coverage / kinematic if kinematic > 0 else float("nan")}
+def plan_figures(machine: Machine, cut: Cut, section) -> dict[str, float]:
+    """What the kinematic plan covers, against what the cycle ``cut`` (in process: its drive table, log and rock's
+    surface) cut of ``section`` (placed, face view: z, y mm), cell by cell on the plant's grid: the cycle's path
+    (the sump, then the plan) followed exactly on the cycle's own timing (:func:`path_surface`: at each of the
+    plant's states the path at the cycle's ``tau`` then, the head at its ``theta3``, on the plant's grid
+    :func:`~roadheader.dynamics.plant.head_reach`), so that the two cuts differ by the tracking alone (not by the
+    head's turns per mm of a slower, governed feed).  ``plan_coverage`` the fraction of the section that path cuts
+    (as :func:`face_figures`: cells cut more than :data:`CUT_DEPTH` mm deep, at their centres); ``coverage_of_plan``
+    the cells the cycle cuts in the section / the cells the path cuts there (the cycle's coverage /
+    plan_coverage); ``plan_missed`` the cells the path cuts in the section that the cycle leaves standing / the
+    cells the path cuts there (the one-sided loss: the ratio nets the cycle's extra cut off against it);
+    ``plan_overcut`` mm the path's own over-cut (``overcut_max`` of its surface)."""
+    tab = cut.drive.table
+    t = tab["t"].to_numpy()
+    plant = cut.drive.surface
+    surface = path_surface(machine, cut.path, cut.rock, t, np.interp(t, cut.log["t"], cut.log["tau"]),
+                           tab["theta3"].to_numpy(), resolution=plant.h,
+                           extent=head_reach(machine, cut.drive.model.limits))
+    cells = _cells(surface, section)
+    kinematic = face_figures(surface, section, cells=cells)
+    path_cut, inside = cells[0] & cells[1], cells[1]
+    planned = np.count_nonzero(path_cut)
+    cycle_cut = (np.asarray(plant.x) > plant.face_x + CUT_DEPTH) & inside    # the same grid: the same cells inside
+    shares = np.array([np.count_nonzero(cycle_cut), np.count_nonzero(path_cut & ~cycle_cut)]) / planned if planned \
+        else np.full(2, np.nan)
+    return {"plan_coverage": kinematic["coverage"], "coverage_of_plan": float(shares[0]),
+            "plan_missed": float(shares[1]), "plan_overcut": kinematic["overcut_max"]}
 
 
-def face_figures(surface, section, depth: float = CUT_DEPTH) -> dict[str, float]:
-    """The cut face against the design section (placed, face view: z, y mm): ``overcut_max`` mm, the farthest cell
-    cut more than ``depth`` mm deep from the section (0: none outside), ``undercut_area`` m^2 of the section not
-    cut, ``coverage`` the fraction of its area cut (cells of ``surface.h`` mm, at their centres)."""
+def _cells(surface, section, depth: float = CUT_DEPTH):
+    """The cells of ``surface`` ``(ny, nz)`` cut more than ``depth`` mm deep, those whose centres lie inside
+    ``section`` (placed, face view: z, y mm), both ``(ny, nz)`` bool, and the centres' z and y ``(ny, nz)`` mm."""
     import shapely
 
     ny, nz = surface.x.shape
-    z = surface.z0 + surface.h * np.arange(nz)
-    y = surface.y0 + surface.h * np.arange(ny)
-    Z, Y = np.meshgrid(z, y)
-    cut = np.asarray(surface.x) > surface.face_x + depth
-    inside = shapely.contains_xy(section, Z, Y)
+    Z, Y = np.meshgrid(surface.z0 + surface.h * np.arange(nz), surface.y0 + surface.h * np.arange(ny))
+    return np.asarray(surface.x) > surface.face_x + depth, shapely.contains_xy(section, Z, Y), Z, Y
+
+
+def face_figures(surface, section, depth: float = CUT_DEPTH, cells=None) -> dict[str, float]:
+    """The cut face against the design section (placed, face view: z, y mm): ``overcut_max`` mm, the farthest cell
+    cut more than ``depth`` mm deep from the section (0: none outside), ``undercut_area`` m^2 of the section not
+    cut, ``coverage`` the fraction of its area cut (cells of ``surface.h`` mm, at their centres; ``cells`` what
+    :func:`_cells` gives of them, if known)."""
+    import shapely
+
+    cut, inside, Z, Y = _cells(surface, section, depth) if cells is None else cells
     cell = surface.h ** 2
     outside = cut & ~inside
     over = float(shapely.distance(section.exterior, shapely.points(Z[outside], Y[outside])).max()) if \
