@@ -18,9 +18,9 @@ Coverage, and what the plan covers: ``coverage`` is the fraction of the section'
 cell centres inside the design line) cut more than :data:`CUT_DEPTH` mm deep (:func:`face_figures`);
 ``plan_coverage`` the same figure of the rock that the cycle's path cuts into the same placed face followed exactly
 on the cycle's own timing (its path time and head angle: :func:`plan_figures`), ``coverage_of_plan`` their
-ratio and ``plan_missed`` the share of the path's cut cells that the cycle leaves standing.  The face is planar and the plan holds the sleeve, so
-the head's depth into it follows the boom's arc (deeper at the section's middle, shallower at the floor): the bands
-that depth cuts, not the plan's ``web`` everywhere, are what the plan can cover.
+ratio and ``plan_missed`` the share of the path's cut cells that the cycle leaves standing.  The face is planar and
+the plan holds the sleeve, so the head's depth into it follows the boom's arc (deeper at the section's middle,
+shallower at the floor): the bands that depth cuts, not the plan's ``web`` everywhere, are what the plan can cover.
 """
 
 from __future__ import annotations
@@ -317,6 +317,8 @@ def plan_figures(machine: Machine, cut: Cut, section) -> dict[str, float]:
     tab = cut.drive.table
     t = tab["t"].to_numpy()
     plant = cut.drive.surface
+    # the path time at each state: the controller's tau at each period's reading, linear between (the servo is
+    # commanded the setpoint there and its rate times s, so the setpoint moves on linearly within the period)
     surface = path_surface(machine, cut.path, cut.rock, t, np.interp(t, cut.log["t"], cut.log["tau"]),
                            tab["theta3"].to_numpy(), resolution=plant.h,
                            extent=head_reach(machine, cut.drive.model.limits))
