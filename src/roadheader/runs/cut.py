@@ -113,8 +113,8 @@ def cut_job(req: CutRequest, out: Outputs, progress: Progress) -> Outcome:
         f"  tracking error up to {s['tracking_error_max']:.2f} mm; least clearance seen {s['clearance_min']:.2f} mm; "
         f"{s['real_time_factor']:.2f} x real time",
         f"  coverage {s['coverage']:.3f} of the section, {s['coverage_of_plan']:.3f} of what the plan's path cuts into "
-        f"the same rock on the cycle's timing ({s['plan_coverage']:.3f}), {s['plan_missed']:.2%} of that left standing; "
-        f"over-cut {s['overcut_max']:.1f} mm, {s['undercut_area']:.2f} m^2 left standing",
+        f"the same rock on the cycle's timing ({s['plan_coverage']:.3f}), {s['plan_missed']:.2%} of that left "
+        f"standing; over-cut {s['overcut_max']:.1f} mm, {s['undercut_area']:.2f} m^2 left standing",
         f"  wrote 2 files into {req.out}: drive.csv, cut_summary.csv"]
     if not np.isfinite(s["icr_predicted"]):
         done.lines.append("  (no ICR predicted: the rock's model has no SE_opt)")
