@@ -1,5 +1,4 @@
-"""How long a ``loads`` run takes to write beside how long it takes to cut, in CSV and Parquet, and the cold
-compile of the cutting kernel.
+"""How long a ``loads`` run takes to write beside how long it takes to cut, in CSV and Parquet.
 
     python benchmarks/bench_loads_write.py [--reps N] [--short]
 
@@ -10,10 +9,7 @@ in") and writing (``pick_loads``, ``head_loads.csv`` and their assembly, the lin
 (the target: writing at most twice the cutting in the default format, ``--format auto``: Parquet here), and the
 write rate of ``pick_loads`` in MB/s and rows/s.
 
-The cold compile: a fresh process with an empty numba cache (``NUMBA_CACHE_DIR`` a new directory) runs a tiny
-loads run and reports the seconds (CPU, which a loaded machine changes less, and wall clock) of its first
-kinematics call and of the cutting kernel's first call (the target: at most 15 s); then a second process on
-that cache, what a user's later runs pay to load the machine code.
+The kernels' cold compile, which a user's first ``loads`` also pays, is benchmarks/bench_compile.py's.
 
 ``--short`` (CI) cuts 6 s of the cycle, once: it proves the benchmark runs; its rates are not the ones to quote.
 """
@@ -21,8 +17,6 @@ that cache, what a user's later runs pay to load the machine code.
 from __future__ import annotations
 
 import os
-import subprocess
-import sys
 import tempfile
 from pathlib import Path
 
@@ -30,32 +24,6 @@ from bench_kernel import machine_info
 from bench_loads import cycle_workload
 from roadheader.io.tables import auto_format
 from roadheader.runs.loads import write_loads
-
-#: Run in a fresh interpreter: the first calls of the kinematics and the cutting kernels, CPU and wall seconds.
-FIRST_CALLS = r"""
-import resource, time
-def now():
-    r = resource.getrusage(resource.RUSAGE_SELF)
-    return r.ru_utime + r.ru_stime, time.perf_counter()
-import roadheader as rh
-from roadheader.cutting.loads import LoadsRun
-m, r = rh.load_machine("transverse-72"), rh.load_rock("sandstone-60")
-s = rh.load_scenario("cutting-cycle").replace(duration=0.01)
-a = now()
-run = LoadsRun(m, s, r)      # sizes the rock grid by a kinematics pass: the kinematics kernel's first call
-b = now()
-for _ in run:                # the cutting kernel's first call (the kinematics now loaded)
-    pass
-c = now()
-print(b[0] - a[0], b[1] - a[1], c[0] - b[0], c[1] - b[1])
-"""
-
-
-def first_calls(cache: str) -> tuple[float, ...]:
-    env = {**os.environ, "NUMBA_CACHE_DIR": cache}
-    done = subprocess.run([sys.executable, "-c", FIRST_CALLS], env=env, capture_output=True, text=True, check=True)
-    return tuple(float(x) for x in done.stdout.split())
-
 
 def write_run(machine, scenario, rock, fmt: str, reps: int) -> tuple[float, float, int]:
     """The best cut and write seconds of ``reps`` runs, and the size of pick_loads (bytes)."""
@@ -87,15 +55,6 @@ def main() -> None:
         print(f"  {fmt:7}{' (default)' if fmt == default else '          '}: cut in {cut:.2f} s, written in "
               f"{write:.2f} s ({write / cut:.2f} x the cutting); pick_loads {size / 1e6:.0f} MB at "
               f"{size / 1e6 / write:.0f} MB/s, {rows / write / 1e6:.2f} M rows/s")
-    with tempfile.TemporaryDirectory(prefix="rh-numba-") as cache:
-        cold = first_calls(cache)
-        warm = first_calls(cache)
-    print("first calls in a fresh process, CPU s (wall s):")
-    for label, (kin_cpu, kin_wall, cut_cpu, cut_wall) in (("empty numba cache (cold compile)", cold),
-                                                           ("cache written by the first", warm)):
-        print(f"  {label:33}: kinematics kernel {kin_cpu:.2f} ({kin_wall:.2f}), cutting kernel {cut_cpu:.2f} "
-              f"({cut_wall:.2f})")
-
 
 if __name__ == "__main__":
     main()

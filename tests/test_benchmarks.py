@@ -18,7 +18,7 @@ SCRIPTS = sorted(p.name for p in BENCHMARKS.glob("*.py"))
 def test_every_benchmark_is_here():
     assert {"bench_kernel.py", "bench_loads.py", "bench_dynamics.py", "bench_sweep.py", "bench_stream.py",
             "bench_view.py", "bench_plan.py", "bench_startup.py", "bench_cuttest.py", "bench_guide.py",
-            "bench_guide_opcua.py", "bench_asbuilt.py", "bench_loads_write.py", "fd_errors.py", "bench_cut.py"} <= set(SCRIPTS)
+            "bench_guide_opcua.py", "bench_asbuilt.py", "bench_loads_write.py", "fd_errors.py", "bench_cut.py", "bench_compile.py"} <= set(SCRIPTS)
 
 
 @pytest.mark.slow

@@ -10,8 +10,11 @@
   which the packers, the kernels and the readers take their offsets.  The kernels import the offsets as
   module-level ints, which numba freezes as compile-time constants: a named offset costs nothing.
 - Every kernel uses ``fastmath={"contract"}`` (LLVM may fuse multiply-adds, as gcc -O3 does in C; no other
-  fast-math flag, so NaN and infinities keep their meaning) and ``error_model="numpy"`` (a division by zero
-  gives inf or NaN, as in NumPy, instead of raising).
+  fast-math flag, so NaN and infinities keep their meaning), ``error_model="numpy"`` (a division by zero
+  gives inf or NaN, as in NumPy, instead of raising) and ``no_cfunc_wrapper=True``: numba otherwise lowers and
+  optimizes a second, C-callable entry point beside each function's Python one, which only a ``cfunc`` or a
+  ctypes caller uses (none here; a compiled function passed to another as an argument is specialized on, not
+  called through it).  It was 6 % of the cutting kernel's cold compile (benchmarks/bench_compile.py).
 """
 
 from __future__ import annotations
@@ -23,7 +26,7 @@ from dataclasses import dataclass
 
 import numba
 
-OPTIONS = dict(fastmath={"contract"}, error_model="numpy")
+OPTIONS = dict(fastmath={"contract"}, error_model="numpy", no_cfunc_wrapper=True)
 
 
 def jit(borrowing=False, **options):
