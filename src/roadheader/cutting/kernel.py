@@ -53,8 +53,12 @@ numba, :func:`_quad` doubled the cold compile, 16 -> 31 s, for 5 % faster raster
 (numba copies an inlined callee's IR, scope and all, block by block, at every level of the nesting: the relief
 model's chip, its neighbour scan and their reads inlined into :func:`_forces` made that pass nearly half the
 compile) and :func:`_raise` (the rare triangle-by-triangle fallback of :func:`_quad`); outputs and speed
-are the same.  A record's nested array (``carry.foot``) is passed as ``[:]``, the
-type of a row of ``foot``: one compiled :func:`_placed`, not two.  (Out of line, :func:`_height` would save
+are the same.  The small helpers that a function calls from several sites to build its tuples
+(:func:`_carried` four times in :func:`_placed`, :func:`_hermite_mid` four in :func:`_between`; :func:`_turn`,
+:func:`_edge`, :func:`_at` and :func:`_plane` in :func:`_quad`) are compiled once each, not copied to every site:
+a few dozen instructions, LLVM inlines them (outputs bit-identical, speed the same; 8 % fewer of numba's Python
+calls in the cold compile: benchmarks/bench_compile.py).  A record's nested array (``carry.foot``) is
+passed as ``[:]``, the type of a row of ``foot``: one compiled :func:`_placed`, not two.  (Out of line, :func:`_height` would save
 another fifth of the compile but costs 30 % of the kernel's speed: LLVM leaves it a call.)
 """
 
@@ -121,7 +125,7 @@ def _link(a):
             (a[OMEGA], a[OMEGA + 1], a[OMEGA + 2]), (a[VELOCITY], a[VELOCITY + 1], a[VELOCITY + 2]))
 
 
-@inline
+@jit(nogil=True)
 def _carried(o, R, w, v, x0, x1, x2):
     """The point fixed at (x0, x1, x2) in a link (origin o, rotation R, omega w, origin velocity v): its
     position and velocity."""
@@ -130,7 +134,7 @@ def _carried(o, R, w, v, x0, x1, x2):
     return (o[0] + q0, o[1] + q1, o[2] + q2), (v[0] + c0, v[1] + c1, v[2] + c2)
 
 
-@inline
+@jit(nogil=True)
 def _hermite_mid(p0, p1, v0, v1, eighth_dt):
     """The point half way along the cubic from p0 (velocity v0) to p1 (v1) over dt: (p0 + p1) / 2 +
     (v0 - v1) dt / 8."""
@@ -589,7 +593,7 @@ def _raise(P0, P1, P2, current, cells, before, frame, inv_h, cell):
 CONVEX_TOLERANCE = 1e-6
 
 
-@inline
+@jit(nogil=True)
 def _turn(a, b, c):
     """At corner b of the path a -> b -> c (in the face plane, (z, y)): the cross product of the two edges, and
     the product of their squared lengths."""
@@ -597,7 +601,7 @@ def _turn(a, b, c):
     return uz * vy - uy * vz, (uz * uz + uy * uy) * (vz * vz + vy * vy)
 
 
-@inline
+@jit(nogil=True)
 def _plane(P0, P1, P2):
     """dx/dz and dx/dy of the plane through the triangle P0 P1 P2 (its doubled area in the face plane not 0)."""
     dz1, dy1, dx1 = P1[2] - P0[2], P1[1] - P0[1], P1[0] - P0[0]
@@ -606,7 +610,7 @@ def _plane(P0, P1, P2):
     return (dx1 * dy2 - dx2 * dy1) * r, (dz1 * dx2 - dz2 * dx1) * r
 
 
-@inline
+@jit(nogil=True)
 def _edge(a, b, ccw):
     """The edge a -> b of a convex polygon (counter-clockwise in (z, y) if ``ccw``) as the bounds it sets on a
     row's span: ((z, y, dz/dy) of a left bound, (z, y, dz/dy) of a right bound), the other one unbounded.  A
@@ -621,7 +625,7 @@ def _edge(a, b, ccw):
     return line, (math.inf, 0.0, 0.0)
 
 
-@inline
+@jit(nogil=True)
 def _at(line, yc):
     """A bound of :func:`_edge` at row height yc."""
     return line[0] + (yc - line[1]) * line[2]
