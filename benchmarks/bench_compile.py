@@ -1,6 +1,6 @@
 """The cold compile of the cutting kernel beside the kinematics kernel's, and both loaded from the cache.
 
-    python benchmarks/bench_compile.py [--reps N] [--detail] [--against TREE] [--short]
+    python benchmarks/bench_compile.py [--reps N] [--detail] [--calls] [--against TREE] [--short]
 
 Each repetition runs a fresh interpreter with an empty numba cache (``NUMBA_CACHE_DIR`` a new temporary
 directory: a first run on a fresh install) that makes a loads run of 0.01 s of the cutting cycle (transverse-72,
