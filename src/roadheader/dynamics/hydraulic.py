@@ -192,9 +192,12 @@ def _strokes(states, k, x, rho):
 
 
 @jit(nogil=True)
-def _evaluate_links(geo, states, n, links, loop, flags):
+def _evaluate_links(geo, states, links, loop, flags):
+    """The links of every state of ``states`` ``(N_STATES, n)``.  The count is read here, not passed: a constant
+    argument from compiled code is typed as that literal value, and each value was a compile of its own (of the
+    whole kinematics, inlined)."""
     empty = np.empty(0)
-    _evaluate(0, n, geo, states, empty, states[0], False, links, empty, empty, empty, loop, flags)
+    _evaluate(0, states.shape[1], geo, states, empty, states[0], False, links, empty, empty, empty, loop, flags)
 
 
 @jit(nogil=True)
@@ -212,9 +215,10 @@ def _mass(x, geo, mass, com, inertia, gravity, rho, j_drive, ws):
     links = np.empty((4, N_BODIES, N_LINK))
     loop = np.empty((9, 4))
     flags = np.zeros(4, dtype=np.int8)
-    _evaluate_links(geo, states, 4, links, loop, flags)
+    _evaluate_links(geo, states, links, loop, flags)
     Q = np.empty((4, 3, 4))
-    generalized_forces(links, loop[7], loop[8], mass, com, inertia, gravity, np.zeros((1, 6)), False, Q)
+    # np.bool_: a bool, not the literal (each literal value is a compile of its own)
+    generalized_forces(links, loop[7], loop[8], mass, com, inertia, gravity, np.zeros((1, 6)), np.bool_(False), Q)
     M = np.empty((4, 4))
     for i in range(4):
         s = rho if i == 0 else 1.0             # tau1 -> F_H = tau1 / rho
@@ -260,12 +264,12 @@ def mechanics(x, wrench, geo, mass, com, inertia, gravity, rho, j_drive, ws, h):
     links = np.empty((1, N_BODIES, N_LINK))
     loop = np.empty((9, 1))
     flags = np.zeros(1, dtype=np.int8)
-    _evaluate_links(geo, states, 1, links, loop, flags)
+    _evaluate_links(geo, states, links, loop, flags)
     Q = np.empty((1, 3, 4))
     w = np.empty((1, 6))
     for k in range(6):
         w[0, k] = wrench[k]
-    generalized_forces(links, loop[7], loop[8], mass, com, inertia, gravity, w, True, Q)
+    generalized_forces(links, loop[7], loop[8], mass, com, inertia, gravity, w, np.bool_(True), Q)
     for i in range(4):
         s = rho if i == 0 else 1.0
         h[0, i] = Q[0, GRAVITY, i] / s
@@ -613,7 +617,7 @@ def kinetic_potential(xs, geo, par, mass, com, inertia, gravity, out):
             for j in range(4):
                 ke += 0.5 * x[V0 + i] * ws[WS_M + 4 * i + j] * x[V0 + j]
         _strokes(states, 0, x, rho)
-        _evaluate_links(geo, states, 1, links, loop, flags)
+        _evaluate_links(geo, states, links, loop, flags)
         pe = 0.0
         for b in range(N_BODIES):
             for d in range(3):
