@@ -12,8 +12,8 @@ import pandas as pd
 import pytest
 
 import roadheader as rh
-from roadheader.control.cycle import (APPROACH, ControlOptions, Path, face_figures, head_front, run_cycle,
-                                      trailing_mean)
+from roadheader.control.cycle import (APPROACH, ControlOptions, Path, controller_figures, face_figures, head_front,
+                                      run_cycle, trailing_mean)
 from roadheader.control.governor import GovernorOptions
 from roadheader.control.guard import Guard, GuardOptions, SensorModel, braking_speed
 from roadheader.control.interface import PlantLink, Reading
@@ -183,6 +183,19 @@ def test_the_governor_holds_the_head_power_and_hard_rock_takes_longer():
     se = [rock_se_opt(rh.load_rock(r), BASE)[0] for r in ("sandstone-60", "limestone-100")]
     print({k: (round(soft.summary[k], 3), round(hard.summary[k], 3)) for k in soft.summary},
           "cycle ratio", hard.summary["cycle_time"] / soft.summary["cycle_time"], "SE_opt ratio", se[1] / se[0])
+
+
+def test_the_tracking_error_after_the_sump_is_taken_in_path_time():
+    # a governed sump at a quarter of its rate: 4 x the path's sump in machine time, its error 50 mm, the traverse's
+    # 5 mm; machine time against the path's sump_end would count the sump's last three quarters as the traverse
+    path = Path.traverse(np.array([-300.0, 1900.0, 1700.0]), 20.0, 0.0, 37.5, 10.0)
+    t = np.arange(0.0, 4 * path.sump_end + path.end, 0.01)
+    tau = np.where(t < 4 * path.sump_end, t / 4, t - 3 * path.sump_end)
+    tab = pd.DataFrame({"t": t, "tau": np.minimum(tau, path.end), "p_a_Y": 10.0, "p_b_Y": 2.0,
+                        "tracking_error": np.where(tau < path.sump_end, 50.0, 5.0)})
+    log = {"t": t, "t_end": None, "clearance": np.full(t.size, 100.0), "s": np.ones(t.size)}
+    got = controller_figures(tab, path, log)
+    assert got["tracking_error_max"] == 5.0 and got["tracking_error_sump_max"] == 50.0
 
 
 def test_the_mean_over_a_turn_is_the_trailing_window_mean():

@@ -470,16 +470,21 @@ def controller_figures(tab, path: Path, log: dict) -> dict[str, float]:
     """The figures of a cycle that its controller's side sees (``tab`` with the sensors and
     :func:`controller_columns`; in process or over the wire): ``cycle_time`` s from the first period to the path's
     end, ``plan_time`` s, ``web`` mm, ``p_Y_peak`` MPa, ``tracking_error_max`` mm (on the plan's path, after the
-    sump), ``clearance_min`` mm (estimated), ``speed_mean`` (the mean speed factor)."""
+    sump), ``tracking_error_sump_max`` mm (in the sump), ``clearance_min`` mm (estimated), ``speed_mean`` (the mean
+    speed factor)."""
     t0 = float(log["t"][0])
     t = tab["t"].to_numpy() - t0
     tau = tab["tau"].to_numpy()
-    on_path = (t >= path.sump_end) & (tau < path.end)                  # the traverse after the sump
+    # both in path time: the governed sump takes longer in machine time than the path's sump_end
+    on_path = (tau >= path.sump_end) & (tau < path.end)
+    in_sump = tau < path.sump_end
+    error = tab["tracking_error"].to_numpy()
     t_end = log["t_end"] - t0 if log["t_end"] is not None else float(t[-1])
     return {"cycle_time": float(t_end), "plan_time": float(path.end),
             "web": float(path.ref[-1, 2] - path.ref[0, 2] - APPROACH),
             "p_Y_peak": float(max(tab["p_a_Y"].max(), tab["p_b_Y"].max())),
-            "tracking_error_max": float(tab["tracking_error"][on_path].max()) if on_path.any() else 0.0,
+            "tracking_error_max": float(error[on_path].max(initial=0.0)),
+            "tracking_error_sump_max": float(error[in_sump].max(initial=0.0)),
             "clearance_min": float(np.min(log["clearance"][np.isfinite(log["clearance"])], initial=np.inf)),
             "speed_mean": float(np.mean(log["s"]))}
 

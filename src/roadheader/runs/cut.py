@@ -99,8 +99,9 @@ def cut_job(req: CutRequest, out: Outputs, progress: Progress) -> Outcome:
             f"cycle {s['cycle_time']:.1f} s against the kinematic plan's {s['plan_time']:.1f} s (sump {s['web']:g} mm) "
             f"over the wire ({req.mqtt}, {req.prefix}/): readings' latency mean {s['latency_mean_ms']:.2f} ms, max "
             f"{s['latency_max_ms']:.2f} ms; {s['real_time_factor']:.2f} x real time",
-            f"  tracking error up to {s['tracking_error_max']:.2f} mm; least clearance seen {s['clearance_min']:.2f} "
-            f"mm; lift pressure peak {s['p_Y_peak']:.2f} MPa (the rock's figures are the twin's)",
+            f"  tracking error up to {s['tracking_error_max']:.2f} mm after the sump "
+            f"({s['tracking_error_sump_max']:.2f} in it); least clearance seen {s['clearance_min']:.2f} mm; lift "
+            f"pressure peak {s['p_Y_peak']:.2f} MPa (the rock's figures are the twin's)",
             f"  wrote 2 files into {req.out}: drive.csv (the twin's readings), cut_summary.csv"]
         return done
     done.lines += [
@@ -110,8 +111,8 @@ def cut_job(req: CutRequest, out: Outputs, progress: Progress) -> Outcome:
         f"  head power: installed {s['power_installed']:g} kW, mean while cutting {s['power_mean_cutting']:.1f} kW, "
         f"peak {s['power_peak']:.1f} kW, {s['time_over_power']:.2f} s above the installed; lift pressure peak "
         f"{s['p_Y_peak']:.2f} MPa",
-        f"  tracking error up to {s['tracking_error_max']:.2f} mm; least clearance seen {s['clearance_min']:.2f} mm; "
-        f"{s['real_time_factor']:.2f} x real time",
+        f"  tracking error up to {s['tracking_error_max']:.2f} mm after the sump ({s['tracking_error_sump_max']:.2f} "
+        f"in it); least clearance seen {s['clearance_min']:.2f} mm; {s['real_time_factor']:.2f} x real time",
         f"  coverage {s['coverage']:.3f} of the section, {s['coverage_of_plan']:.3f} of what the plan's path cuts into "
         f"the same rock on the cycle's timing ({s['plan_coverage']:.3f}), {s['plan_missed']:.2%} of that left "
         f"standing; over-cut {s['overcut_max']:.1f} mm, {s['undercut_area']:.2f} m^2 left standing",
