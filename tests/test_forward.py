@@ -422,3 +422,23 @@ def test_the_lifts_port_relief_holds_a_shock_within_its_full_flow_pressure_and_t
     residual = e[-1, hk.E_PUMP] + e[-1, hk.E_MOTOR] - sinks.sum() - e[-1, hk.E_COMP:].sum()
     assert e[-1, hk.E_RELIEF] > 100.0                                           # J: the shock went through them
     assert abs(residual) < 1e-3 * (e[-1, hk.E_RELIEF] + abs(sinks).sum())
+
+
+def test_two_integrators_agree_through_the_lifts_shock_relief():
+    """The compiled SDIRK2 at 2 ms against SciPy's Radau at tight tolerance on the same right-hand side, over the
+    falling boom's shock while the preset's shock reliefs pass oil (their corner and slope are what is new to the
+    integration).  Over the shock until the relief closes and the rod side's first cavitation ends (45 ms): after
+    that the compiled integrator's cavitation clamp, which the right-hand side SciPy sees does not have, shifts the
+    boom's phase (0.17 MPa of the cap's pressure 40 ms later), as without the reliefs."""
+    t, xs, _ = shock(BASE, duration=0.045)
+    crack, _, _ = BASE.actuators.hydraulics.port_relief("lift")
+    assert xs[:, hk.P0 + 2].max() / MPA > crack                                 # they opened
+    model = ForwardModel.of(BASE)
+    f = model.function(Commands(np.array([0.0]), np.zeros((1, 3))))
+    sol = solve_ivp(f, (t[0], t[-1]), xs[0], method="Radau", t_eval=t, rtol=1e-9, atol=hk.ATOL * 1e-2)
+    scale = np.ptp(xs, axis=0) + hk.ATOL * 1e3
+    err = np.abs(sol.y.T - xs) / scale
+    assert err[:, hk.Q0:hk.Q0 + 3].max() < 5e-3
+    assert err[:, hk.P0 + 2].max() < 2e-3                                       # the cap side, through the reliefs
+    # the lift's rod side cavitates (clamped in one, not in the other): the rest of the chambers
+    assert np.delete(err[:, hk.P0:hk.P0 + 7], 3, axis=1).max() < 2e-2
