@@ -49,7 +49,7 @@ from .governor import Governor, GovernorOptions
 from .guard import Guard, GuardOptions, SensorModel
 from .interface import MachineLink, PlantLink
 from .removal import removal_profile
-from .servo import AXES, ControlGains, Servo, check_gains
+from .servo import AXES, ControlGains, Servo, check_gains, linearise
 
 #: The default web: this fraction of the head's largest tip radius (a transverse head sumps up to about its
 #: radius; half of it is a common first web).  Chosen, not measured.
@@ -376,8 +376,9 @@ def run_cycle(machine: Machine, rock: Rock, path: Path, section: Section, pose: 
     gains = control.gains
     model = plant.model if plant is not None else Plant(machine, None, start=start).model
     x0 = model.start(**start)
-    check_gains(gains, model, x0, int(round(control.sensors.delay / gains.period)))
-    servo = Servo.of(gains, model, x0)
+    lins = linearise(model, x0)          # once: the gains' check and the servo's pressure feedback both use it
+    check_gains(gains, model, x0, int(round(control.sensors.delay / gains.period)), lins)
+    servo = Servo.of(gains, model, x0, lins)
     removal = (removal_profile(machine, path.tau, path.ref, rock.face_x, (path.sump_end,))
                if control.governor.lookahead > 0 else None)
     governor = Governor(machine, control.governor, gains.period, servo.areas, removal)

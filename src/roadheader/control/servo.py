@@ -254,10 +254,12 @@ def loop_gain_limit(lin: Linearised, period: float, delay: int = 0, c: float = 0
     return float(lo)
 
 
-def check_gains(gains: ControlGains, model: ForwardModel, x: np.ndarray, delay: int = 0) -> np.ndarray:
+def check_gains(gains: ControlGains, model: ForwardModel, x: np.ndarray, delay: int = 0,
+                lins: list[Linearised] | None = None) -> np.ndarray:
     """The three stability limits of ``kp`` (1/s) at state ``x`` (:func:`loop_gain_limit`, the measurement
-    ``delay`` samples late); :class:`InputError` (one line) when a ``kp`` exceeds ``kp_margin`` of its own."""
-    lins = linearise(model, x)
+    ``delay`` samples late); :class:`InputError` (one line) when a ``kp`` exceeds ``kp_margin`` of its own.
+    ``lins``: :func:`linearise` of ``model`` at ``x`` when the caller has it (it builds the servo on the same)."""
+    lins = linearise(model, x) if lins is None else lins
     limits = np.array([loop_gain_limit(lin, gains.period, delay, pressure_gain(lin, z), gains.pressure_corner)
                        for lin, z in zip(lins, gains.damping)])
     for k, (kp, lim) in enumerate(zip(gains.kp, limits)):
@@ -294,9 +296,12 @@ class Servo:
         self._g_extend, self._g_retract = self.g[:, 0].copy(), self.g[:, 1].copy()
 
     @classmethod
-    def of(cls, gains: ControlGains, model: ForwardModel, x: np.ndarray) -> Servo:
-        """The servo of ``model``, its pressure feedback tuned on the linearised loops at state ``x`` (SI)."""
-        c = np.array([pressure_gain(lin, z) for lin, z in zip(linearise(model, x), gains.damping)])
+    def of(cls, gains: ControlGains, model: ForwardModel, x: np.ndarray,
+           lins: list[Linearised] | None = None) -> Servo:
+        """The servo of ``model``, its pressure feedback tuned on the linearised loops at state ``x`` (SI;
+        ``lins`` those loops, :func:`linearise`, when the caller has them)."""
+        lins = linearise(model, x) if lins is None else lins
+        c = np.array([pressure_gain(lin, z) for lin, z in zip(lins, gains.damping)])
         par = model.par
         areas = np.stack([par[hk.PARAMS.slice("area_a")], par[hk.PARAMS.slice("area_b")]], axis=1) / MM ** 2
         return cls(gains, no_load_gains(model), c, areas)
