@@ -411,10 +411,10 @@ def _cycle(link: MachineLink, path: Path, servo: Servo, governor: Governor, guar
         reading = link.read()
         y = np.array([reading.values[k] for k in AXES])
         force = servo.forces(reading.values)
+        ref, rate = path.at(tau)              # once per period: the guard's setpoint and the servo's
         s_gov = governor.update(reading, force, tau)
-        s_guard = guard.limit(reading, path, tau)
+        s_guard = guard.limit(reading, path, tau, ref)
         s = min(s_gov, s_guard)
-        ref, rate = path.at(tau)
         u = servo.command(guard.clamp(ref, servo.integral, servo.gains.ki), s * rate, y, force)
         rows.append((reading.t, tau, s, s_gov, s_guard, guard.c, *ref))
         if tau >= path.end:

@@ -184,16 +184,18 @@ class Guard:
         return np.array([self.clearance(data.position[i, 0], axes[i], self.pose, tuple(strokes[i])).clearance_mm
                          for i in range(n)])
 
-    def limit(self, reading: Reading, path, tau: float) -> float:
+    def limit(self, reading: Reading, path, tau: float, ref: np.ndarray | None = None) -> float:
         """The guard's limit on the speed factor (module docstring) for the period after ``reading``, the path
-        (``path.at(tau)`` its setpoints ``(3,)`` mm first) at ``tau`` s of its own time; :attr:`c` the head's
-        clearance estimated, :attr:`c_ref` the setpoint's (mm)."""
+        (``path.at(tau)`` its setpoints ``(3,)`` mm first) at ``tau`` s of its own time, ``ref`` its setpoints
+        ``(3,)`` mm there when the caller has them (the cycle evaluates the path once per period); :attr:`c` the
+        head's clearance estimated, :attr:`c_ref` the setpoint's (mm)."""
         o = self.options
         c = self.update(reading)
         if c == np.inf:
             self.s = 0.0                     # no estimate yet: no feed
             return 0.0
-        self.c_ref, c_probe = self.reference(np.stack([path.at(tau)[0], path.at(tau + o.probe)[0]])).tolist()
+        ref = path.at(tau)[0] if ref is None else ref
+        self.c_ref, c_probe = self.reference(np.stack([ref, path.at(tau + o.probe)[0]])).tolist()
         w = (self.c_ref - c_probe) / o.probe
         if self.held and c > o.stop + o.resume:
             self.held = False
