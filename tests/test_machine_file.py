@@ -98,12 +98,13 @@ def test_drives_table_makes_the_drives(tmp_path):
     assert (d.head_power, d.head_speeds, d.sleeve_thrust, d.slew_force) == (200.0, (30.0, 60.0), 250.0, None)
     assert d.efficiency == 0.9 and d.icr_k == 0.5
     assert d.torque_limit == pytest.approx(200e3 * 0.9 / (30 * 2 * np.pi / 60))  # N m
+    assert d.turn_time == 2.0                                   # s: one turn at the lowest speed, 30 rpm
     assert any("efficiency not given" in a for a in m.assumptions) and any("icr_k" in a for a in m.assumptions)
     assert d.missing("slew") == "the machine's [drives] has no slew_force" and d.missing("power") is None
     given = rh.load_machine(write(tmp_path, VALID + "[drives]\nhead_torque = 50.0\n")).actuators.drives
     assert given.torque_limit == 50e3 and given.missing("power")
     plain = rh.load_machine(write(tmp_path, VALID)).actuators.drives
-    assert plain.head_power is None and plain.torque_limit is None
+    assert plain.head_power is None and plain.torque_limit is None and plain.turn_time is None
     t72 = rh.load_machine("transverse-72").actuators.drives
     assert (t72.head_power, t72.head_speeds, t72.cylinder_pressure) == (160.0, (40.0,), 25.0)
     text = describe_machine(m)

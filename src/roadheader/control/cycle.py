@@ -497,7 +497,7 @@ def _annotate(out: Cut, machine: Machine, log: dict) -> None:
     t = tab["t"].to_numpy()
     dt = np.diff(t, prepend=t[0])
     P = tab["P_motor"].to_numpy()
-    turn = 60.0 / min(machine.actuators.drives.head_speeds)
+    turn = machine.actuators.drives.turn_time
     # while cutting: a pick has cut within the last turn of the head (the head is in the rock; the instants between
     # the lacing's pulses, when no pick touches, are cutting time too)
     cutting = trailing_mean(t, (tab["n_cutting"].to_numpy() > 0).astype(float), turn) > 0

@@ -106,7 +106,7 @@ def window_samples(machine: Machine, window: float | None, period: float) -> int
     """Samples of ``period`` s in ``window`` turns (None: ``1 / starts``) of ``machine``'s head at its rated (lowest)
     speed."""
     turns = 1.0 / machine.head.starts if window is None else window
-    return max(1, int(round(turns * 60.0 / min(machine.actuators.drives.head_speeds) / period)))
+    return max(1, int(round(turns * machine.actuators.drives.turn_time / period)))
 
 
 class Governor:

@@ -159,6 +159,12 @@ class Drives:
         return None if self.head_power is None else self.head_power * self.efficiency
 
     @property
+    def turn_time(self) -> float | None:
+        """The time of one turn of the head at its rated (lowest) speed, s: ``60 / min(head_speeds)`` (rpm), or
+        None without ``head_speeds``."""
+        return 60.0 / min(self.head_speeds) if self.head_speeds else None
+
+    @property
     def torque_limit(self) -> float | None:
         """The largest head torque, N m: ``head_torque`` if given, else the power at the head at the lowest
         head speed, ``P eta / omega_min`` (a motor's rated torque; its breakdown torque is higher), or None."""
