@@ -214,7 +214,7 @@ def test_pack_puts_every_geometry_field_where_the_layout_says():
 
 def test_link_motion_packs_and_unpacks_by_the_layout():
     from roadheader.kinematics.chain import LinkMotion
-    from roadheader.kinematics.layout import BODIES, LINK
+    from roadheader.kinematics.layout import BODIES, LINK, LOCAL_Z
 
     res = rh.forward(rh.load_machine("paper-2016"), {"theta1": 0.1, "l_Y": 2100.0, "l_S": 1600.0, "theta3": 0.3,
                                                      "omega1": 0.2, "l_Y_dot": 3.0, "omega3": 4.0})
@@ -225,6 +225,7 @@ def test_link_motion_packs_and_unpacks_by_the_layout():
     assert packed.shape[1:] == (BODIES.size, LINK.size)
     np.testing.assert_array_equal(packed[..., LINK.slice("rotation")].reshape(-1, BODIES.size, 3, 3),
                                   links.rotation)
+    np.testing.assert_array_equal(packed[..., LOCAL_Z], links.rotation[..., :, 2])   # the bodies' local z axes
     back = LinkMotion.unpack(packed)
     for name in LINK.names:
         np.testing.assert_array_equal(getattr(back, name), getattr(links, name), err_msg=name)

@@ -51,7 +51,7 @@ from ..guidance.estimator import Estimator
 from ..guidance.filter import DEFAULT_TUNING
 from ..guidance.pose import Pose
 from ..kinematics.forward import forward_kinematics
-from ..kinematics.layout import HEAD, L_S, L_Y, ROTATION, THETA1, THETA3
+from ..kinematics.layout import HEAD, L_S, L_Y, LOCAL_Z, THETA1
 from ..model.machine import Machine
 from ..planning.section import Section
 from .interface import Reading
@@ -180,7 +180,7 @@ class Guard:
         states[:] = 0.0
         states[THETA1], states[L_Y], states[L_S] = strokes[:, 0] / self._rho, strokes[:, 1], strokes[:, 2]
         forward_kinematics(self.estimator.model, data)
-        axes = np.ascontiguousarray(data.links[:, HEAD, ROTATION + 2:ROTATION + 9:3])   # the rotations' third columns
+        axes = np.ascontiguousarray(data.links[:, HEAD, LOCAL_Z])          # the head's axes, as the estimator's
         return np.array([self.clearance(data.position[i, 0], axes[i], self.pose, tuple(strokes[i])).clearance_mm
                          for i in range(n)])
 

@@ -19,7 +19,7 @@ import numpy as np
 from ..compiled import jit
 from ..errors import InputError, RoadheaderError
 from ..kinematics.forward import forward_kinematics
-from ..kinematics.layout import HEAD, L_S, L_Y, ROTATION, THETA1, THETA3
+from ..kinematics.layout import HEAD, L_S, L_Y, LOCAL_Z, THETA1, THETA3
 from ..kinematics.model import Model, model_of
 from ..model.machine import Limits, Machine, centre_machine
 from .filter import _OX, OUT, Filters, FilterTuning, _predict
@@ -66,8 +66,6 @@ class Estimator:
         # the same as one array for the compiled call of at(): per filter its first row of the kernel's states
         # and the factor from the sensor's unit to the kernel's
         self._spec = np.array([(row, scale) for _, row, scale in self._rows], dtype=np.float64)
-        # the head's axis, its local z: the third column of its row-major rotation
-        self._axis = slice(ROTATION + 2, ROTATION + 9, 3)
         self._warm_up(machine, tuning)
 
     def _warm_up(self, machine: Machine, tuning: dict[str, FilterTuning]) -> None:
@@ -98,7 +96,7 @@ class Estimator:
         out = f.out.copy()                                # one copy: values and sd are views of it
         x, p = out[:, _X_OUT], out[:, _OX].tolist()
         return State(t, x, out[:, _SD_OUT], self.data.position[0, 0].copy(),
-                     self.data.velocity[0, 0].copy(), self.data.links[0, HEAD, self._axis].copy(),
+                     self.data.velocity[0, 0].copy(), self.data.links[0, HEAD, LOCAL_Z].copy(),
                      (p[0] if self.slew == "H" else p[0] * self.rho, p[1], p[2]))
 
 

@@ -39,6 +39,9 @@ N_BODIES = BODIES.size
 #: (rad/s), alpha (rad/s^2), and the origin's velocity (mm/s) and acceleration (mm/s^2).
 LINK = Layout(("origin", 3), ("rotation", 9), ("omega", 3), ("alpha", 3), ("velocity", 3), ("acceleration", 3))
 ORIGIN, ROTATION, OMEGA, ALPHA, VELOCITY, ACCELERATION = LINK.offsets
+#: A body's local z axis (a unit vector, inertial frame) in its packed link: the third column of its row-major
+#: rotation (the head's axis, for the guidance estimator and the profile guard).
+LOCAL_Z = slice(ROTATION + 2, LINK.slice("rotation").stop, 3)
 
 #: The loop rows ``(LOOP.size, n)``, the fields of :class:`~roadheader.kinematics.loop.LoopState`: angles rad,
 #: rates rad/s, accelerations rad/s^2, b1 mm, dtheta2/dl_Y and dtheta4/dl_Y rad/mm.
