@@ -49,7 +49,7 @@ from .governor import Governor, GovernorOptions
 from .guard import Guard, GuardOptions, SensorModel
 from .interface import MachineLink, PlantLink
 from .removal import removal_profile
-from .servo import AXES, ControlGains, Servo, check_gains
+from .servo import AXES, ControlGains, Servo, check_gains, linearise
 
 #: The default web: this fraction of the head's largest tip radius (a transverse head sumps up to about its
 #: radius; half of it is a common first web).  Chosen, not measured.
@@ -376,8 +376,9 @@ def run_cycle(machine: Machine, rock: Rock, path: Path, section: Section, pose: 
     gains = control.gains
     model = plant.model if plant is not None else Plant(machine, None, start=start).model
     x0 = model.start(**start)
-    check_gains(gains, model, x0, int(round(control.sensors.delay / gains.period)))
-    servo = Servo.of(gains, model, x0)
+    lins = linearise(model, x0)          # once: the gains' check and the servo's pressure feedback both use it
+    check_gains(gains, model, x0, int(round(control.sensors.delay / gains.period)), lins)
+    servo = Servo.of(gains, model, x0, lins)
     removal = (removal_profile(machine, path.tau, path.ref, rock.face_x, (path.sump_end,))
                if control.governor.lookahead > 0 else None)
     governor = Governor(machine, control.governor, gains.period, servo.areas, removal)
@@ -410,10 +411,10 @@ def _cycle(link: MachineLink, path: Path, servo: Servo, governor: Governor, guar
         reading = link.read()
         y = np.array([reading.values[k] for k in AXES])
         force = servo.forces(reading.values)
+        ref, rate = path.at(tau)              # once per period: the guard's setpoint and the servo's
         s_gov = governor.update(reading, force, tau)
-        s_guard = guard.limit(reading, path, tau)
+        s_guard = guard.limit(reading, path, tau, ref)
         s = min(s_gov, s_guard)
-        ref, rate = path.at(tau)
         u = servo.command(guard.clamp(ref, servo.integral, servo.gains.ki), s * rate, y, force)
         rows.append((reading.t, tau, s, s_gov, s_guard, guard.c, *ref))
         if tau >= path.end:
@@ -496,7 +497,7 @@ def _annotate(out: Cut, machine: Machine, log: dict) -> None:
     t = tab["t"].to_numpy()
     dt = np.diff(t, prepend=t[0])
     P = tab["P_motor"].to_numpy()
-    turn = 60.0 / min(machine.actuators.drives.head_speeds)
+    turn = machine.actuators.drives.turn_time
     # while cutting: a pick has cut within the last turn of the head (the head is in the rock; the instants between
     # the lacing's pulses, when no pick touches, are cutting time too)
     cutting = trailing_mean(t, (tab["n_cutting"].to_numpy() > 0).astype(float), turn) > 0

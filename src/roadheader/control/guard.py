@@ -51,7 +51,7 @@ from ..guidance.estimator import Estimator
 from ..guidance.filter import DEFAULT_TUNING
 from ..guidance.pose import Pose
 from ..kinematics.forward import forward_kinematics
-from ..kinematics.layout import HEAD, L_S, L_Y, ROTATION, THETA1, THETA3
+from ..kinematics.layout import HEAD, L_S, L_Y, LOCAL_Z, THETA1
 from ..model.machine import Machine
 from ..planning.section import Section
 from .interface import Reading
@@ -180,20 +180,22 @@ class Guard:
         states[:] = 0.0
         states[THETA1], states[L_Y], states[L_S] = strokes[:, 0] / self._rho, strokes[:, 1], strokes[:, 2]
         forward_kinematics(self.estimator.model, data)
-        axes = np.ascontiguousarray(data.links[:, HEAD, ROTATION + 2:ROTATION + 9:3])   # the rotations' third columns
+        axes = np.ascontiguousarray(data.links[:, HEAD, LOCAL_Z])          # the head's axes, as the estimator's
         return np.array([self.clearance(data.position[i, 0], axes[i], self.pose, tuple(strokes[i])).clearance_mm
                          for i in range(n)])
 
-    def limit(self, reading: Reading, path, tau: float) -> float:
+    def limit(self, reading: Reading, path, tau: float, ref: np.ndarray | None = None) -> float:
         """The guard's limit on the speed factor (module docstring) for the period after ``reading``, the path
-        (``path.at(tau)`` its setpoints ``(3,)`` mm first) at ``tau`` s of its own time; :attr:`c` the head's
-        clearance estimated, :attr:`c_ref` the setpoint's (mm)."""
+        (``path.at(tau)`` its setpoints ``(3,)`` mm first) at ``tau`` s of its own time, ``ref`` its setpoints
+        ``(3,)`` mm there when the caller has them (the cycle evaluates the path once per period); :attr:`c` the
+        head's clearance estimated, :attr:`c_ref` the setpoint's (mm)."""
         o = self.options
         c = self.update(reading)
         if c == np.inf:
             self.s = 0.0                     # no estimate yet: no feed
             return 0.0
-        self.c_ref, c_probe = self.reference(np.stack([path.at(tau)[0], path.at(tau + o.probe)[0]])).tolist()
+        ref = path.at(tau)[0] if ref is None else ref
+        self.c_ref, c_probe = self.reference(np.stack([ref, path.at(tau + o.probe)[0]])).tolist()
         w = (self.c_ref - c_probe) / o.probe
         if self.held and c > o.stop + o.resume:
             self.held = False
