@@ -110,8 +110,9 @@ STEPS = ("kinematics", "cutting", "cutting, classic")
 
 
 def probe(cache: str, detail: bool, src: str | None = None, calls: bool = False) -> dict:
-    env = {**os.environ, "NUMBA_CACHE_DIR": cache, **({"DETAIL": "1"} if detail else {}), **({"CALLS": "1"} if calls else {}),
-           **({"PYTHONPATH": src} if src else {})}
+    """One fresh interpreter's :data:`PROBE` with numba's cache at ``cache`` (``src``: another tree's package)."""
+    env = {**os.environ, "NUMBA_CACHE_DIR": cache, **({"DETAIL": "1"} if detail else {}),
+           **({"CALLS": "1"} if calls else {}), **({"PYTHONPATH": src} if src else {})}
     done = subprocess.run([sys.executable, "-c", PROBE], env=env, capture_output=True, text=True, check=True)
     return json.loads(done.stdout.splitlines()[-1])
 

@@ -58,8 +58,9 @@ are the same.  The small helpers that a function calls from several sites to bui
 :func:`_edge`, :func:`_at` and :func:`_plane` in :func:`_quad`) are compiled once each, not copied to every site:
 a few dozen instructions, LLVM inlines them (outputs bit-identical, speed the same; 8 % fewer of numba's Python
 calls in the cold compile: benchmarks/bench_compile.py).  A record's nested array (``carry.foot``) is
-passed as ``[:]``, the type of a row of ``foot``: one compiled :func:`_placed`, not two.  (Out of line, :func:`_height` would save
-another fifth of the compile but costs 30 % of the kernel's speed: LLVM leaves it a call.)
+passed as ``[:]``, the type of a row of ``foot``: one compiled :func:`_placed`, not two.  (Out of line,
+:func:`_height` would save another fifth of the compile but costs 30 % of the kernel's speed: LLVM leaves it a
+call.)
 """
 
 from __future__ import annotations
